@@ -240,17 +240,37 @@ def aggregate(folder: Path | None = None, readme: Path | None = None) -> Path:
     out = folder / "REPRODUCTION.md"
     out.write_text("\n".join(text) + "\n")
     if readme is not None and Path(readme).exists():
-        _update_readme(Path(readme), "\n".join(summary))
+        readme = Path(readme)
+        _update_block(readme, "scorecard", "\n".join(summary))
+        _update_block(readme, "gallery", _gallery(folder, readme.parent))
     return out
 
 
-def _update_readme(readme: Path, summary: str) -> None:
-    start, end = "<!-- scorecard:start -->", "<!-- scorecard:end -->"
+def _gallery(folder: Path, base: Path) -> str:
+    """HTML thumbnails of every regenerated figure, grouped by paper, for the README."""
+    parts = []
+    for paper_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
+        figs = sorted(paper_dir.glob("fig_*.png"), key=lambda p: _natural_key(p.stem))
+        if not figs:
+            continue
+        parts.append(f"\n**Paper {paper_dir.name}** ({len(figs)} figures)\n")
+        parts.append("<p>" + " ".join(
+            f'<a href="{f.relative_to(base).as_posix()}"><img src="{f.relative_to(base).as_posix()}" '
+            f'width="240" title="{f.stem[4:]}" alt="{f.stem[4:]}"></a>' for f in figs) + "</p>")
+    return "\n".join(parts) if parts else "(run `make figures`)"
+
+
+def _natural_key(text: str):
+    return [int(t) if t.isdigit() else t for t in re.split(r"(\d+)", text)]
+
+
+def _update_block(readme: Path, name: str, content: str) -> None:
+    start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
     text = readme.read_text()
     if start in text and end in text:
         head, rest = text.split(start, 1)
         _, tail = rest.split(end, 1)
-        readme.write_text(f"{head}{start}\n{summary}\n{end}{tail}")
+        readme.write_text(f"{head}{start}\n{content}\n{end}{tail}")
 
 
 if __name__ == "__main__":  # python -m flexlib.scorecard : aggregate after make figures

@@ -8,7 +8,7 @@ import time
 
 from ..config import data_dir
 from ..datasets import write_manifest
-from . import generators
+from . import generators, write_index
 
 
 def main(argv=None) -> int:
@@ -31,6 +31,7 @@ def main(argv=None) -> int:
             written = gens[name](root, args.seed)
             print(f"[virtual_lab] {name}: wrote {', '.join(written)} in {time.perf_counter() - start:.1f} s",
                   flush=True)
+    readme = write_index(root)
     manifest = write_manifest(root)
     total = sum(p.stat().st_size for p in root.rglob("*") if p.is_file())
     print(f"[virtual_lab] manifest {manifest} ({total / 2**20:.1f} MB in data/)")
