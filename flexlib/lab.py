@@ -63,3 +63,122 @@ def paper_b_beam():
 def paper_b_test() -> PaperBTest:
     """Loads, tip bodies, tuning factors and thesis-identified values of the Paper B experiments."""
     return PaperBTest()
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Paper C: the three-link lab arm (Tables 4.1-4.3, C.1, C.2)
+# ---------------------------------------------------------------------------------------------------------------
+ALUMINIUM_E = 69e9          # Pa; reproduces (EI)_i of Table C.2 from the sections of Table C.1 to 4-5 digits
+ALUMINIUM_DENSITY = 2700.0  # kg/m^3; reproduces rho_i of Table C.2 exactly
+
+#: Hub masses (m_h1, m_h2, m_h3) in kg. Table C.2 does not list them; m_h2 and m_h3 are inferred from the
+#: eigenfrequencies of Table C.3 through the boundary masses (C.69)-(C.71) by
+#: ``flexlib.modes.fit_hub_masses`` (tests/test_lab_arm.py re-runs the fit and checks these values).
+#: m_h1 sits on the fixed base and enters neither the tip loads nor the dynamics; it is set to 0.
+ARM_HUB_MASSES_KG = (0.0, 12.473, 4.278)
+#: Payload inertia about its centre of mass for the nominal 2 kg payload (Table C.2); scaled with the mass.
+ARM_NOMINAL_PAYLOAD = (2.0, 3.2e-4)
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    """The planar three-link flexible lab arm (Tables 4.1-4.3, C.1, C.2), SI units.
+
+    Per-link tuples have one entry per link. ``rho_A`` is the mass per unit length rho_i (kg/m), ``EI`` the
+    flexural rigidity (N m^2), ``J_link`` the link inertia about its centre of mass (kg m^2, m l^2/12 as in
+    Table C.2), ``hub_inertias`` J_hi about joint i (Table C.2), ``hub_masses_kg`` m_hi (inferred, see
+    ``ARM_HUB_MASSES_KG``), ``payload_kg``/``payload_inertia`` m_p, J_p. ``damping_ratio`` zeta_uv per link
+    and mode (C.68; 0.005 in Section C.4.3), ``joint_friction`` b_i (N m s/rad; 0 in the thesis),
+    ``gravity`` g_v (m/s^2), ``gear_ratio`` (Table 4.3), motor data (Table 4.2).
+    """
+
+    length: tuple
+    width: tuple
+    height: tuple
+    wall: tuple
+    rho_A: tuple
+    EI: tuple
+    link_mass: tuple
+    J_link: tuple
+    hub_masses_kg: tuple
+    hub_inertias: tuple
+    payload_kg: float
+    payload_inertia: float
+    gravity: tuple = (0.0, -GRAVITY)
+    damping_ratio: tuple = ((0.005, 0.005), (0.005, 0.005), (0.005, 0.005))
+    joint_friction: tuple = (0.0, 0.0, 0.0)
+    gear_ratio: tuple = (61, 50, 35)
+    motor_rated_torque: tuple = (16.1, 7.50, 1.34)
+    motor_peak_torque: tuple = (37.1, 35.0, 6.10)
+    motor_torque_constant: tuple = (3.30, 2.48, 1.37)
+    motor_rated_speed_rpm: tuple = (1400, 2000, 3000)
+    gearbox_nominal_torque: tuple = (1100, 304, 40)
+    gearbox_max_torque: tuple = (1400, 380, 55)
+    youngs_modulus: float = ALUMINIUM_E
+    density: float = ALUMINIUM_DENSITY
+
+    @property
+    def n_links(self) -> int:
+        """Number of links n."""
+        return len(self.length)
+
+    def with_payload(self, payload_kg: float) -> "ArmParams":
+        """The same arm with another payload mass; J_p scales with the mass (same geometry)."""
+        from dataclasses import replace
+        m = _arm_payload(payload_kg)
+        return replace(self, payload_kg=m, payload_inertia=ARM_NOMINAL_PAYLOAD[1] * m / ARM_NOMINAL_PAYLOAD[0])
+
+
+def _arm_payload(payload_kg) -> float:
+    try:
+        m = float(payload_kg)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"payload_kg must be a number >= 0, got {payload_kg!r}") from exc
+    if not np.isfinite(m) or m < 0:
+        raise ValueError(f"payload_kg must be finite and >= 0, got {payload_kg!r}")
+    return m
+
+
+def three_link_arm(payload_kg: float = 2.0, hub_masses_kg=None) -> ArmParams:
+    """The three-link lab arm of Paper C with a payload of ``payload_kg`` at the end-effector.
+
+    Link sections are hollow square aluminium tubes (Tables 4.1, C.1); rho_i = density * area and
+    (EI)_i = E * I_i reproduce Table C.2. Hub inertias and the nominal payload inertia are Table C.2's.
+
+    Parameters
+    ----------
+    payload_kg : float
+        Payload mass m_p (kg), >= 0 (nominal 2 kg). Its inertia is J_p = 3.2e-4 kg m^2 * m_p / 2 kg.
+    hub_masses_kg : tuple of 3 floats, optional
+        Override the inferred hub masses (m_h1, m_h2, m_h3), each >= 0.
+
+    Returns
+    -------
+    ArmParams
+
+    Examples
+    --------
+    >>> arm = three_link_arm(2.0)
+    >>> [round(r, 4) for r in arm.rho_A]
+    [1.9872, 1.1988, 0.7425]
+    """
+    m_p = _arm_payload(payload_kg)
+    if hub_masses_kg is None:
+        hub_masses_kg = ARM_HUB_MASSES_KG
+    hub = tuple(float(h) for h in hub_masses_kg)
+    if len(hub) != 3 or not all(np.isfinite(h) and h >= 0 for h in hub):
+        raise ValueError(f"hub_masses_kg must be 3 finite values >= 0, got {hub_masses_kg!r}")
+    length = (1.5, 1.5, 1.5)
+    width = (50e-3, 40e-3, 30e-3)
+    height = (50e-3, 40e-3, 30e-3)
+    wall = (4e-3, 3e-3, 2.5e-3)
+    area = [w * h - (w - 2 * t) * (h - 2 * t) for w, h, t in zip(width, height, wall)]
+    inertia = [(w * h**3 - (w - 2 * t) * (h - 2 * t) ** 3) / 12 for w, h, t in zip(width, height, wall)]
+    rho_A = tuple(ALUMINIUM_DENSITY * a for a in area)
+    EI = tuple(ALUMINIUM_E * i for i in inertia)
+    link_mass = tuple(r * l for r, l in zip(rho_A, length))
+    J_link = tuple(m * l**2 / 12 for m, l in zip(link_mass, length))
+    return ArmParams(length=length, width=width, height=height, wall=wall, rho_A=rho_A, EI=EI,
+                     link_mass=link_mass, J_link=J_link, hub_masses_kg=hub,
+                     hub_inertias=(0.0022, 6.631e-4, 7.0100e-5), payload_kg=m_p,
+                     payload_inertia=ARM_NOMINAL_PAYLOAD[1] * m_p / ARM_NOMINAL_PAYLOAD[0])
