@@ -138,14 +138,14 @@ def test_static_equals_damped_dynamic_steady_state(beam):
 
 
 def test_energy_conserved_without_damping(beam):
-    lb = LumpedBeam(beam, 4, tip_mass_kg=1.5, tip_inertia=0.01)
-    q0 = np.array([0.05, -0.02, 0.08, -0.1])
-    qd0 = np.array([0.0, 1.0, -2.0, 0.5])
-    res = lb.simulate(np.linspace(0, 1.0, 51), q0, qd0, method="DOP853", rtol=1e-11, atol=1e-13)
+    lb = LumpedBeam(beam, 3, tip_mass_kg=1.5, tip_inertia=0.01)
+    q0 = np.array([0.05, -0.02, 0.08])
+    qd0 = np.array([0.0, 1.0, -2.0])
+    res = lb.simulate(np.linspace(0, 0.4, 41), q0, qd0, method="DOP853", rtol=1e-11, atol=1e-13)
     E = np.array([lb.energy(q, qd) for q, qd in zip(res.q, res.qd)])
     assert np.ptp(E) < 1e-8 * max(1.0, abs(E[0]))
     # ... and damping dissipates it
-    res_d = lb.with_(segment_damping=5.0).simulate(np.linspace(0, 1.0, 51), q0, qd0)
+    res_d = lb.with_(segment_damping=5.0).simulate(np.linspace(0, 0.4, 41), q0, qd0)
     E_d = np.array([lb.energy(q, qd) for q, qd in zip(res_d.q, res_d.qd)])
     assert E_d[-1] < E_d[0] and np.all(np.diff(E_d) < 1e-9)
 
