@@ -1,0 +1,241 @@
+"""Clamped-mass modes (Paper C, Eqs. (C.20)-(C.53)): analytic limits, an independent FE check, invariants."""
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+from scipy.integrate import quad
+from scipy.optimize import brentq
+
+import flexlib as fl
+from flexlib.modes import characteristic, characteristic_thesis_c39, link_modes
+
+
+def _scan_roots(f, n, hi, step=1e-3, lo=1e-5):
+    """Reference roots by a dense sign-change scan, independent of flexlib's root finder."""
+    x = np.concatenate([np.geomspace(lo, 0.1, 2000), np.arange(0.1, hi, step)])
+    y = f(x)
+    idx = np.flatnonzero(np.sign(y[:-1]) != np.sign(y[1:]))
+    return np.array([brentq(f, x[k], x[k + 1], xtol=1e-14) for k in idx[:n]])
+
+
+def _fe_frequencies(rho, EI, L, m_D, J_D, M_D, n, n_el=30):
+    """Hermite-cubic FE cantilever with the 2x2 tip mass matrix [[m, M], [M, J]] on (w, w') at the tip."""
+    h = L / n_el
+    ke = EI / h**3 * np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h**2, -6 * h, 2 * h**2],
+                               [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h**2, -6 * h, 4 * h**2]])
+    me = rho * h / 420 * np.array([[156, 22 * h, 54, -13 * h], [22 * h, 4 * h**2, 13 * h, -3 * h**2],
+                                   [54, 13 * h, 156, -22 * h], [-13 * h, -3 * h**2, -22 * h, 4 * h**2]])
+    nd = 2 * (n_el + 1)
+    K = np.zeros((nd, nd))
+    M = np.zeros((nd, nd))
+    for e in range(n_el):
+        s = slice(2 * e, 2 * e + 4)
+        K[s, s] += ke
+        M[s, s] += me
+    M[-2:, -2:] += np.array([[m_D, M_D], [M_D, J_D]])
+    K, M = K[2:, 2:], M[2:, 2:]
+    # flexibility form K^-1 M: its largest eigenvalues 1/omega^2 are the lowest modes, accurate to round-off
+    inv_w2 = scipy.linalg.eigh(M, K, eigvals_only=True, subset_by_index=[nd - 2 - n, nd - 3])[::-1]
+    return 1.0 / np.sqrt(inv_w2) / (2 * math.pi)
+
+
+# ----------------------------------------------------------------------------------------- analytic limits
+def test_clamped_free_limit():
+    ref = _scan_roots(lambda x: 1 + np.cos(x) * np.cosh(x), 5, 15.0)
+    np.testing.assert_allclose(ref[:2], [1.8751, 4.6941], atol=5e-5)
+    md = link_modes(1.3, 2.0e3, 1.7, 0.0, 0.0, 0.0, 5)
+    np.testing.assert_allclose(md.beta * 1.7, ref, rtol=1e-10)
+    np.testing.assert_allclose(md.omega, (ref / 1.7) ** 2 * math.sqrt(2.0e3 / 1.3), rtol=1e-10)
+
+
+@pytest.mark.parametrize("mu", [0.05, 1.0, 7.0, 1e3, 1e6])
+def test_tip_mass_frequency_equation(mu):
+    """Roots against 1 + cos cosh + mu lam (cos sinh - sin cosh) = 0 (tip point mass, no inertia)."""
+    f = lambda x: (1 + np.cos(x) * np.cosh(x) + mu * x * (np.cos(x) * np.sinh(x) - np.sin(x) * np.cosh(x))) \
+        / np.cosh(x) / (1 + mu * x)  # noqa: E731
+    ref = _scan_roots(f, 4, 12.0)
+    rho, L = 2.0, 1.5
+    md = link_modes(rho, 5e3, L, mu * rho * L, 0.0, 0.0, 4)
+    np.testing.assert_allclose(md.beta * L, ref, rtol=1e-9)
+
+
+@pytest.mark.parametrize("m_D,J_D,M_D", [(2.0, 0.3, 0.5), (21.7, 34.8, 16.3), (0.0, 5.0, 0.0),
+                                         (500.0, 800.0, -600.0), (1e4, 2e3, 4e3)])
+def test_against_finite_elements(m_D, J_D, M_D):
+    """Rotary inertia and first-moment coupling: compare with an independent FE model (30 elements).
+
+    With 30 cubic elements the FE discretisation error is ~1e-9 for modes 1-2 and ~3e-6 for mode 4.
+    """
+    rho, EI, L = 1.9872, 1.8045e4, 1.5
+    md = link_modes(rho, EI, L, m_D, J_D, M_D, 4)
+    f_fe = _fe_frequencies(rho, EI, L, m_D, J_D, M_D, 4)
+    np.testing.assert_allclose(md.freq_hz[:3], f_fe[:3], rtol=1e-6)
+    np.testing.assert_allclose(md.freq_hz[3], f_fe[3], rtol=1e-5)  # FE discretisation error ~3e-6
+    assert np.all(md.freq_hz <= f_fe * (1 + 1e-8))  # conforming FE is an upper bound (up to round-off)
+
+
+def test_never_misses_roots_for_large_tip_loads():
+    rho, EI, L = 1.0, 1.0, 1.0
+    m_D, J_D, M_D = 300.0, 80.0, 120.0
+    md = link_modes(rho, EI, L, m_D, J_D, M_D, 5)
+    np.testing.assert_allclose(md.freq_hz, _fe_frequencies(rho, EI, L, m_D, J_D, M_D, 5, n_el=60), rtol=2e-6)
+
+
+@pytest.mark.parametrize("scale", [1e5, 1e8])
+def test_never_misses_roots_for_huge_tip_loads(scale):
+    """Huge tip loads push the first two roots towards zero; none may be missed or duplicated.
+
+    Limits: the two lowest modes become the tip body on the static cantilever tip stiffness
+    (inverse of the flexibility [[L^3/3, L^2/2], [L^2/2, L]]/EI); the next ones tend to the clamped-clamped
+    beam, 1 - cos cosh = 0 (beta L = 4.7300, 7.8532, 10.9956). (FE is useless here: round-off.)
+    """
+    rho, EI, L = 1.0, 1.0, 1.0
+    m_D, J_D, M_D = 3.0 * scale, 0.8 * scale, 1.2 * scale
+    md = link_modes(rho, EI, L, m_D, J_D, M_D, 5)
+    assert np.all(np.diff(md.beta) > 1e-9)
+    K = np.linalg.inv(np.array([[L**3 / 3, L**2 / 2], [L**2 / 2, L]]) / EI)
+    f_rigid = np.sqrt(scipy.linalg.eigh(K, np.array([[m_D, M_D], [M_D, J_D]]), eigvals_only=True)) / (2 * math.pi)
+    cc = _scan_roots(lambda x: (1 - np.cos(x) * np.cosh(x)) / np.cosh(x), 3, 12.0, lo=1.0)
+    f_cc = (cc / L) ** 2 * math.sqrt(EI / rho) / (2 * math.pi)
+    tol = 30.0 / scale  # the limits are approached as 1/scale
+    np.testing.assert_allclose(md.freq_hz[:2], f_rigid, rtol=tol)
+    np.testing.assert_allclose(md.freq_hz[2:], f_cc, rtol=tol)
+
+
+def test_printed_c39_equals_det_f():
+    """Eq. (C.39) as printed is det F(beta) = 0 of Eq. (C.38) up to the factor -2 (sympy derivation)."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        rho, L = rng.uniform(0.5, 3), rng.uniform(0.5, 2)
+        m, J = rng.uniform(0, 20), rng.uniform(0, 20)
+        M = rng.uniform(-1, 1) * math.sqrt(m * J)
+        beta = rng.uniform(0.1, 8) / L
+        g = characteristic(beta * L, m / (rho * L), M / (rho * L**2), J / (rho * L**3))
+        np.testing.assert_allclose(characteristic_thesis_c39(beta, rho, L, m, J, M), rho**2 * g,
+                                   rtol=1e-9, atol=1e-9 * rho**2 * math.cosh(beta * L))
+
+
+# ---------------------------------------------------------------------------------------------- invariants
+@pytest.fixture(scope="module")
+def loaded():
+    return link_modes(1.1988, 7.0361e3, 1.5, 7.39, 5.34, 3.84, 4)
+
+
+def test_boundary_conditions(loaded):
+    md = loaded
+    x0, xL = np.array([0.0]), np.array([md.length])
+    np.testing.assert_allclose(md.phi(x0), 0, atol=1e-12)           # (C.31)
+    np.testing.assert_allclose(md.dphi(x0), 0, atol=1e-10)          # (C.32)
+    b4 = md.beta**4 / md.rho
+    p, d1, d2, d3 = (f(xL)[:, 0] for f in (md.phi, md.dphi, md.ddphi, md.dddphi))
+    scale = md.beta**3 * np.max(np.abs(md.phi(np.linspace(0, md.length, 50))), axis=1)
+    np.testing.assert_allclose((d2 - b4 * (md.J_D * d1 + md.M_D * p)) / scale, 0, atol=1e-9)   # (C.35)
+    np.testing.assert_allclose((d3 + b4 * (md.m_D * p + md.M_D * d1)) / scale, 0, atol=1e-9)  # (C.36)
+    np.testing.assert_allclose(md.c3, -md.c1, atol=1e-12)          # (C.37)
+    np.testing.assert_allclose(md.c4, -md.c2, atol=1e-12)
+    x = np.linspace(0, md.length, 7)
+    c28 = (md.c1[:, None] * np.sin(md.beta[:, None] * x) + md.c2[:, None] * np.cos(md.beta[:, None] * x)
+           + md.c3[:, None] * np.sinh(md.beta[:, None] * x) + md.c4[:, None] * np.cosh(md.beta[:, None] * x))
+    np.testing.assert_allclose(md.phi(x), c28, atol=1e-9)          # (C.28)
+
+
+def test_orthonormality_c40(loaded):
+    np.testing.assert_allclose(loaded.orthonormality(), np.eye(4), atol=1e-10)
+
+
+def test_stiffness_identity_c53(loaded):
+    """k_jk = int EI phi_j'' phi_k'' (quadrature) equals m_l omega_j^2 delta_jk with the C.40 normalisation."""
+    md = loaded
+    np.testing.assert_allclose(md.k / (md.link_mass * md.omega[:, None] * md.omega[None, :]), np.eye(4),
+                               atol=1e-9)
+    # z (C.52) alone is NOT diagonal when the tip carries mass: the tip terms of (C.40) are needed
+    assert abs(md.z[0, 1]) > 1e-3 * md.link_mass
+
+
+def test_modal_integrals_against_quad(loaded):
+    md = loaded
+    for j in range(md.n_modes):
+        f = lambda x: float(md.phi(np.array([x]))[j, 0])  # noqa: E731
+        v = md.rho * quad(f, 0, md.length, epsabs=1e-12)[0]
+        w = md.rho * quad(lambda x: f(x) * x, 0, md.length, epsabs=1e-12)[0]
+        np.testing.assert_allclose(md.v[j], v, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(md.w[j], w, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(md.phi_e, md.phi(np.array([md.length]))[:, 0])
+    np.testing.assert_allclose(md.dphi_e, md.dphi(np.array([md.length]))[:, 0])
+
+
+def test_sign_convention_and_shapes(loaded):
+    assert np.all(loaded.phi_e > 0)
+    assert loaded.phi(np.linspace(0, 1.5, 11)).shape == (4, 11)
+    assert loaded.beta.shape == loaded.freq_hz.shape == (4,)
+    np.testing.assert_allclose(loaded.freq_hz, loaded.omega / (2 * math.pi))
+    with pytest.raises(ValueError, match="x must"):
+        loaded.phi([2.0])
+
+
+def test_tip_mass_lowers_frequencies():
+    base = link_modes(1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 3).freq_hz
+    for m in [0.1, 1.0, 10.0]:
+        f = link_modes(1.0, 1.0, 1.0, m, 0.1 * m, 0.2 * m, 3).freq_hz
+        assert np.all(f < base)
+
+
+# ---------------------------------------------------------------------------------------------- bad input
+@pytest.mark.parametrize("kwargs,name", [
+    (dict(n_modes=0), "n_modes"), (dict(n_modes=2.5), "n_modes"), (dict(rho=-1.0), "rho"), (dict(EI=0.0), "EI"),
+    (dict(length=0.0), "length"), (dict(m_D=-1.0), "m_D"), (dict(J_D=float("nan")), "J_D"),
+    (dict(M_D=float("inf")), "M_D"), (dict(m_D=1.0, J_D=1.0, M_D=2.0), "positive semi-definite"),
+    (dict(rho="x"), "rho"),
+])
+def test_bad_input(kwargs, name):
+    args = dict(rho=1.0, EI=1.0, length=1.0, m_D=0.0, J_D=0.0, M_D=0.0, n_modes=2)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=name):
+        link_modes(**args)
+
+
+# ------------------------------------------------------------------------------------------- lookup table
+@pytest.fixture(scope="module")
+def table():
+    return fl.modes.ModeTable(fl.lab.three_link_arm(2.0), n_modes=2, step_deg=30.0)
+
+
+def test_table_at_grid_points_and_wrapping(table):
+    arm = table.arm
+    q2, q3 = math.radians(60), math.radians(-120)
+    direct = fl.modes.arm_modes(arm, [0.0, q2, q3], 2)
+    got = table.at(q2, q3)
+    for i in range(3):
+        np.testing.assert_allclose(got[i].freq_hz, direct[i].freq_hz, rtol=1e-12)
+        np.testing.assert_allclose(got[i].phi_e, direct[i].phi_e, rtol=1e-12)
+        np.testing.assert_allclose(got[i].z, direct[i].z, rtol=1e-12, atol=1e-14)
+    again = table.at(q2 + 2 * math.pi, q3 - 4 * math.pi)
+    np.testing.assert_allclose(again[0].freq_hz, got[0].freq_hz, rtol=1e-12)
+    np.testing.assert_allclose(table.at(math.pi, 0.0)[0].freq_hz, table.at(-math.pi, 0.0)[0].freq_hz, rtol=1e-12)
+
+
+def test_table_interpolation_between_points(table):
+    q2, q3 = math.radians(45), math.radians(15)
+    direct = fl.modes.arm_modes(table.arm, [0.0, q2, q3], 2)
+    got = table.at(q2, q3)
+    for i in range(3):
+        np.testing.assert_allclose(got[i].freq_hz, direct[i].freq_hz, rtol=0.03)  # 30 deg grid: coarse
+
+
+def test_table_bad_input(table):
+    with pytest.raises(ValueError, match="q2"):
+        table.at(float("nan"), 0.0)
+    with pytest.raises(ValueError, match="step_deg"):
+        fl.modes.ModeTable(table.arm, 2, step_deg=7.0)
+    with pytest.raises(ValueError, match="n_modes"):
+        fl.modes.ModeTable(table.arm, 0)
+
+
+def test_many_modes_are_stable():
+    """Ten modes (beta L up to ~29.8): the stable basis keeps C.40/C.53 exact where sinh/cosh would cancel."""
+    md = link_modes(1.0, 1.0, 1.0, 0.5, 0.05, 0.1, 10)
+    np.testing.assert_allclose(md.orthonormality(), np.eye(10), atol=1e-9)
+    np.testing.assert_allclose(md.k / (md.link_mass * np.outer(md.omega, md.omega)), np.eye(10), atol=1e-8)
+    cf = link_modes(1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 10)
+    np.testing.assert_allclose(cf.beta[4:], (np.arange(5, 11) - 0.5) * math.pi, rtol=1e-6)
