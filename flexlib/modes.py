@@ -44,6 +44,8 @@ __all__ = [
     "wrap_angle",
     "fit_hub_masses",
     "CLAMPED_FREE_BETA_L",
+    "det_f_printed_f12",
+    "arm_polylines",
 ]
 
 #: First clamped-free roots beta*L of 1 + cos cosh = 0 (reference values for tests and docs).
@@ -140,6 +142,20 @@ def characteristic_thesis_c39(beta, rho, length, m_D, J_D, M_D):
     rhs = (M_D**2 * b**4 + b * m_D * rho * ch * s + J_D * b**4 * m_D * c * ch + J_D * b**3 * rho * c * sh
            + J_D * b**3 * rho * ch * s + 2 * M_D * b**2 * rho * s * sh)
     return lhs - rhs
+
+
+def det_f_printed_f12(lam, mu: float, eta: float, j: float):
+    """det F of Eq. (C.38) with F12 exactly as printed (extra ``- beta^2 M_D (cos - cosh)`` inside the bracket).
+
+    Dimensionless (divided by rho^2, beta = lam/L), for showing what the misprint would do to the roots.
+    """
+    lam = np.asarray(lam, dtype=float)
+    s, c, sh, ch = np.sin(lam), np.cos(lam), np.sinh(lam), np.cosh(lam)
+    F11 = (s + sh) + lam**2 * (eta * (s - sh) + j * lam * (c - ch))
+    F12 = (c + ch) + lam**2 * (eta * (c - ch) - lam**2 * eta * (c - ch) - j * lam * (s + sh))
+    F21 = (c + ch) - lam * (mu * (s - sh) + eta * lam * (c - ch))
+    F22 = -lam * (mu * (c - ch) - eta * lam * (s + sh)) - (s - sh)
+    return F11 * F22 - F12 * F21
 
 
 def _find_roots(n_modes: int, mu: float, eta: float, j: float) -> np.ndarray:
@@ -483,6 +499,58 @@ def arm_modes(arm, q_r, n_modes: int = 2, payload_kg=None, distances: str = "exa
     bms = boundary_masses(arm, q_r, distances=distances)
     return [link_modes(arm.rho_A[i], arm.EI[i], arm.length[i], b.m_D, b.J_D, b.M_D, n_modes)
             for i, b in enumerate(bms)]
+
+
+def arm_polylines(arm, q_r, modes: Sequence[LinkModes] | None = None, mode: int = 0, amplitude: float = 0.0,
+                  n_points: int = 61):
+    """Planar drawing of the arm (Eqs. (C.1)-(C.9) with the deflection of one mode per link).
+
+    Each link i is drawn as its points ``r_i + W_i [x, a phi_i,mode(x)]``, where the frames W_i follow the rigid
+    joint angles only (the undeformed configuration used for the boundary masses), so every link shows its own
+    mode shape ``mode`` scaled to a tip deflection ``amplitude`` (m) about its undeformed axis.
+
+    Parameters
+    ----------
+    arm : ArmParams
+    q_r : array_like (n_links,)
+        Joint angles (rad).
+    modes : list of LinkModes, optional
+        Needed when ``amplitude != 0``.
+    mode : int
+        Mode index (0-based).
+    amplitude : float
+        Largest deflection of the drawn mode shape (m).
+
+    Returns
+    -------
+    rigid : ndarray (n_links + 1, 2)
+        Joint positions and end point.
+    shapes : list of ndarray (n_points, 2)
+        The mode-shape polyline of each link.
+    """
+    q = np.asarray(q_r, dtype=float).ravel()
+    if q.size != arm.n_links or not np.all(np.isfinite(q)):
+        raise ValueError(f"q_r must be {arm.n_links} finite angles, got {q_r!r}")
+    if amplitude != 0.0 and modes is None:
+        raise ValueError("modes must be given when amplitude != 0")
+    r = np.zeros(2)
+    ang = 0.0
+    rigid = [r.copy()]
+    shapes = []
+    for i in range(arm.n_links):
+        ang += q[i]
+        R = np.array([[math.cos(ang), -math.sin(ang)], [math.sin(ang), math.cos(ang)]])
+        x = np.linspace(0.0, arm.length[i], n_points)
+        y = np.zeros_like(x)
+        if amplitude != 0.0:
+            if not 0 <= mode < modes[i].n_modes:
+                raise ValueError(f"mode must be in 0..{modes[i].n_modes - 1}, got {mode}")
+            ph = modes[i].phi(x)[mode]
+            y = amplitude * ph / np.max(np.abs(ph))
+        shapes.append(r + (R @ np.vstack([x, y])).T)
+        r = r + R @ np.array([arm.length[i], 0.0])
+        rigid.append(r.copy())
+    return np.array(rigid), shapes
 
 
 # ------------------------------------------------------------------------------------------ lookup table
