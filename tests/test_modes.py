@@ -239,3 +239,44 @@ def test_many_modes_are_stable():
     np.testing.assert_allclose(md.k / (md.link_mass * np.outer(md.omega, md.omega)), np.eye(10), atol=1e-8)
     cf = link_modes(1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 10)
     np.testing.assert_allclose(cf.beta[4:], (np.arange(5, 11) - 0.5) * math.pi, rtol=1e-6)
+
+
+def test_random_tip_loads_against_fe():
+    """A sweep of random physical tip loads (incl. rank-1 ones: a point mass at an offset): no root missed."""
+    rng = np.random.default_rng(11)
+    rho, EI, L = 1.0, 1.0, 1.0
+    for _ in range(12):
+        m = 10 ** rng.uniform(-2, 2)
+        r = rng.uniform(-1.5, 1.5)                       # offset of a point mass along the link axis
+        J0 = 0.0 if rng.random() < 0.3 else m * 10 ** rng.uniform(-3, 0)
+        m_D, M_D, J_D = m, m * r, J0 + m * r**2
+        md = link_modes(rho, EI, L, m_D, J_D, M_D, 4)
+        f_fe = _fe_frequencies(rho, EI, L, m_D, J_D, M_D, 4, n_el=40)
+        np.testing.assert_allclose(md.freq_hz, f_fe, rtol=5e-6, err_msg=f"m={m}, r={r}, J0={J0}")
+
+
+def test_printed_f12_misprint_changes_roots():
+    """The duplicated M_D term of the printed F12 (C.38) is harmless for M_D = 0 but moves the roots otherwise."""
+    md0 = link_modes(1.0, 1.0, 1.0, 3.0, 1.0, 0.0, 2)
+    np.testing.assert_allclose(fl.modes.det_f_printed_f12(md0.beta, 3.0, 0.0, 1.0), 0.0, atol=1e-9)
+    md = link_modes(1.0, 1.0, 1.0, 3.0, 2.0, 2.0, 2)
+    assert np.all(np.abs(fl.modes.det_f_printed_f12(md.beta, 3.0, 2.0, 2.0)) > 1e-2)
+
+
+def test_arm_polylines():
+    arm = fl.lab.three_link_arm(2.0)
+    q = [0.3, -0.5, 1.1]
+    rigid, shapes = fl.modes.arm_polylines(arm, q)
+    a = np.cumsum(q)
+    tip = sum(1.5 * np.array([math.cos(t), math.sin(t)]) for t in a)
+    np.testing.assert_allclose(rigid[-1], tip, atol=1e-12)
+    mds = fl.modes.arm_modes(arm, q, 2)
+    _, shapes = fl.modes.arm_polylines(arm, q, mds, mode=1, amplitude=0.2)
+    for i, sh in enumerate(shapes):
+        np.testing.assert_allclose(sh[0], rigid[i], atol=1e-12)     # clamped: starts at the joint
+        off = (sh - rigid[i]) @ np.array([-math.sin(a[i]), math.cos(a[i])])
+        assert abs(np.abs(off).max() - 0.2) < 1e-12
+    with pytest.raises(ValueError, match="modes"):
+        fl.modes.arm_polylines(arm, q, None, amplitude=0.1)
+    with pytest.raises(ValueError, match="q_r"):
+        fl.modes.arm_polylines(arm, [0.0, 0.0])
