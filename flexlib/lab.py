@@ -182,3 +182,58 @@ def three_link_arm(payload_kg: float = 2.0, hub_masses_kg=None) -> ArmParams:
                      link_mass=link_mass, J_link=J_link, hub_masses_kg=hub,
                      hub_inertias=(0.0022, 6.631e-4, 7.0100e-5), payload_kg=m_p,
                      payload_inertia=ARM_NOMINAL_PAYLOAD[1] * m_p / ARM_NOMINAL_PAYLOAD[0])
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Paper F — camera and LiDAR of the mooring perception rig (Sec. F.4)
+# ---------------------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class CameraSpec:
+    """A machine-vision camera with a fixed lens (Sec. F.4: Lucid Triton TRI050S-C, 5 MP colour).
+
+    Sensor: Sony IMX264, 2448 x 2048 px of 3.45 um. The thesis does not state the lens; we assume a 6 mm C-mount
+    lens (HFOV about 70 deg, so the 1.4 m target at 1.4 m fills a good part of the image) with a mild barrel
+    distortion typical of such lenses (OpenCV k1, k2, p1, p2, k3 below; our assumption).
+    """
+
+    name: str = "Lucid Triton TRI050S-C (6 mm lens assumed)"
+    width_px: int = 2448
+    height_px: int = 2048
+    pixel_pitch_m: float = 3.45e-6
+    focal_length_m: float = 6.0e-3
+    dist: tuple = (-0.11, 0.045, 0.0004, -0.0003, 0.0)
+
+    def intrinsics(self):
+        """:class:`flexlib.fusion.CameraIntrinsics` (K of Eq. F.3, principal point at the image centre)."""
+        from .fusion.camera import CameraIntrinsics
+
+        f_px = self.focal_length_m / self.pixel_pitch_m
+        return CameraIntrinsics(self.width_px, self.height_px, f_px, f_px, (self.width_px - 1) / 2,
+                                (self.height_px - 1) / 2, tuple(self.dist))
+
+
+def triton_tri050s(focal_length_mm: float = 6.0) -> CameraSpec:
+    """The Paper F camera, Lucid Triton TRI050S-C (Sec. F.4), with a lens of ``focal_length_mm`` (assumed).
+
+    Examples
+    --------
+    >>> round(triton_tri050s().intrinsics().fx, 1)
+    1739.1
+    """
+    if not (1.0 <= focal_length_mm <= 100.0):
+        raise ValueError(f"focal_length_mm must be in [1, 100] mm, got {focal_length_mm}")
+    return CameraSpec(focal_length_m=focal_length_mm * 1e-3)
+
+
+def ouster_os1_64(n_columns: int = 2048, n_beams: int = 64, range_noise_m: float = 0.01):
+    """The Paper F LiDAR, Ouster OS1-64 (Sec. F.4): 64 beams uniformly over +-16.6 deg, 1024/2048 columns.
+
+    ``range_noise_m`` (1 sigma) is our assumption within the datasheet's 1-5 cm precision band; ``n_beams``
+    16 or 32 give the sparser OS1 variants with the same field of view (used in the accuracy study).
+    Returns a :class:`flexlib.fusion.LidarSpec`.
+    """
+    from .fusion.lidar import LidarSpec
+
+    if n_columns not in (512, 1024, 2048):
+        raise ValueError(f"n_columns must be 512, 1024 or 2048 (Ouster modes), got {n_columns}")
+    return LidarSpec(n_beams=n_beams, n_columns=n_columns, range_noise_m=range_noise_m)

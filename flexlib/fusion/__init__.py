@@ -1,0 +1,31 @@
+"""Camera-LiDAR calibration and fusion for bollard pose estimation -- Paper F (Eqs. F.1-F.12).
+
+Pipeline: :func:`calibrate` (image circles + solvePnP, cloud circles + SVD rigid fit, composition F.11,
+reprojection error F.12) -> :func:`colorize` (fusion, Sec. F.3) -> a :class:`Segmenter` selects the bollard
+(Sec. F.3.1) -> :func:`bollard_position` (Sec. F.3.2).
+"""
+from .bollard import BollardEstimate, HorizontalPlane, bollard_position, horizontal_planes
+from .calibrate import CalibrationReport, as_scan, calibrate
+from .camera import CameraIntrinsics, check_image, project_points, reprojection_error
+from .fuse import FusedCloud, colorize, select_in_box, select_in_mask
+from .geometry import (FusionError, compose, invert_transform, make_transform, pose_error, rigid_transform_svd,
+                       rotation_angle_deg, transform_points)
+from .image_target import ImageCircles, camera_target_pose, detect_circles_image
+from .lidar import (CloudCircles, LidarScan, LidarSpec, TargetPlane, detect_circles_cloud, edge_points,
+                    find_circles_2d, find_target_plane, fit_circle_fixed_radius, lidar_target_pose, read_scan, write_scan)
+from .segment import ColourSegmenter, Detection, MaskRCNNSegmenter, Segmenter
+from .target import CircleTarget, pattern_residual, sort_anticlockwise
+
+__all__ = [
+    "BollardEstimate", "HorizontalPlane", "bollard_position", "horizontal_planes",
+    "CalibrationReport", "as_scan", "calibrate",
+    "CameraIntrinsics", "check_image", "project_points", "reprojection_error",
+    "FusedCloud", "colorize", "select_in_box", "select_in_mask",
+    "FusionError", "compose", "invert_transform", "make_transform", "pose_error", "rigid_transform_svd",
+    "rotation_angle_deg", "transform_points",
+    "ImageCircles", "camera_target_pose", "detect_circles_image",
+    "CloudCircles", "LidarScan", "LidarSpec", "TargetPlane", "detect_circles_cloud", "edge_points",
+    "find_circles_2d", "find_target_plane", "fit_circle_fixed_radius", "lidar_target_pose", "read_scan", "write_scan",
+    "ColourSegmenter", "Detection", "MaskRCNNSegmenter", "Segmenter",
+    "CircleTarget", "pattern_residual", "sort_anticlockwise",
+]
