@@ -73,7 +73,9 @@ ALUMINIUM_DENSITY = 2700.0  # kg/m^3; reproduces rho_i of Table C.2 exactly
 
 #: Hub masses (m_h1, m_h2, m_h3) in kg. Table C.2 does not list them; m_h2 and m_h3 are inferred from the
 #: eigenfrequencies of Table C.3 through the boundary masses (C.69)-(C.71) by
-#: ``flexlib.modes.fit_hub_masses`` (tests/test_lab_arm.py re-runs the fit and checks these values).
+#: ``flexlib.modes.fit_hub_masses`` (tests/test_lab_arm.py checks that they reproduce Table C.3). All 8
+#: hub-dependent printed frequencies round correctly for m_h2 in about [12.469, 12.477] kg and m_h3 in about
+#: [4.277, 4.282] kg (Paper C notebook, "Hub masses consistent with Table C.3").
 #: m_h1 sits on the fixed base and enters neither the tip loads nor the dynamics; it is set to 0.
 ARM_HUB_MASSES_KG = (0.0, 12.473, 4.278)
 #: Payload inertia about its centre of mass for the nominal 2 kg payload (Table C.2); scaled with the mass.

@@ -128,3 +128,11 @@ def test_bad_hub_masses_and_configuration():
         boundary_masses(arm, [0.0, 0.0, 0.0], distances="projected")
     with pytest.raises(ValueError, match="payload_kg"):
         fl.modes.arm_modes(arm, [0.0, 0.0, 0.0], 2, payload_kg=-2.0)
+
+
+def test_fit_hub_masses_recovers_stored_values():
+    fit = fl.modes.fit_hub_masses(fl.lab.three_link_arm, TABLE_C3)
+    arm = fl.lab.three_link_arm(2.0)
+    assert fit["range_m_h2"][0] <= arm.hub_masses_kg[1] <= fit["range_m_h2"][1]
+    assert fit["range_m_h3"][0] <= arm.hub_masses_kg[2] <= fit["range_m_h3"][1]
+    assert max(abs(r) for v in fit["residual_hz"].values() for r in v) < 0.005
