@@ -382,8 +382,10 @@ def link_modes(rho, EI, length, m_D, J_D, M_D, n_modes) -> LinkModes:
     w = rho * P @ (wg * xg)                # Eq. (C.51)
     z = rho * (P * wg) @ P.T               # Eq. (C.52)
     k = EI * (P2 * wg) @ P2.T              # Eq. (C.53), by quadrature (not by the identity it claims)
-    return LinkModes(rho, EI, L, m_D, J_D, M_D, n_modes, beta, omega, omega / (2 * math.pi), c1, c2, c3, c4,
-                     phi_e, dphi_e, v, w, z, k, m_l, stable)
+    arrays = [beta, omega, omega / (2 * math.pi), c1, c2, c3, c4, phi_e, dphi_e, v, w, z, k]
+    for a in arrays + [stable]:
+        a.setflags(write=False)  # the dataclass is frozen; keep its arrays immutable too
+    return LinkModes(rho, EI, L, m_D, J_D, M_D, n_modes, *arrays, m_l, stable)
 
 
 def _replace_stable(md: LinkModes, stable: np.ndarray) -> LinkModes:
@@ -402,7 +404,13 @@ class BoundaryMasses:
 
 
 def wrap_angle(angle):
-    """Wrap angles (rad) into [-pi, pi); joint angles are periodic, so the lookup table covers one period."""
+    """Wrap angles (rad) into [-pi, pi); joint angles are periodic, so the lookup table covers one period.
+
+    Examples
+    --------
+    >>> float(wrap_angle(3 * np.pi / 2)) == -np.pi / 2
+    True
+    """
     a = np.asarray(angle, dtype=float)
     if not np.all(np.isfinite(a)):
         raise ValueError(f"joint angles must be finite, got {angle!r}")
@@ -433,6 +441,13 @@ def boundary_masses(arm, q_r, payload_kg=None, distances: str = "exact") -> list
     Returns
     -------
     list of BoundaryMasses, one per link.
+
+    Examples
+    --------
+    >>> import flexlib as fl
+    >>> b = boundary_masses(fl.lab.three_link_arm(2.0), [0.0, 0.0, 0.0])
+    >>> round(b[2].m_D, 3), round(b[1].M_D, 4)     # link 3 carries the payload; M_D2 = (m_l3 l3/2 + m_p l3)
+    (2.0, 3.8353)
     """
     n = arm.n_links
     q = np.asarray(q_r, dtype=float).ravel()
@@ -492,6 +507,13 @@ def arm_modes(arm, q_r, n_modes: int = 2, payload_kg=None, distances: str = "exa
     Returns
     -------
     list of LinkModes
+
+    Examples
+    --------
+    >>> import flexlib as fl
+    >>> md = arm_modes(fl.lab.three_link_arm(2.0), [0.0, 0.0, 0.0], 2)
+    >>> np.round(md[2].freq_hz, 2)                  # Table C.3, link 3, m_p = 2 kg
+    array([ 4.9 , 63.97])
     """
     n_modes = _check_n_modes(n_modes)
     if payload_kg is not None:
@@ -592,6 +614,14 @@ class ModeTable:
         Grid step in degrees; must divide 360.
     distances : {"exact", "thesis"}
         See :func:`boundary_masses`.
+
+    Examples
+    --------
+    >>> import flexlib as fl
+    >>> tab = ModeTable(fl.lab.three_link_arm(2.0), n_modes=2, step_deg=90.0)
+    >>> s = tab.at(0.0, 2 * np.pi)                  # angles wrap: q3 = 360 deg is q3 = 0
+    >>> np.round(s[1].freq_hz, 2)
+    array([ 2.67, 18.82])
     """
 
     def __init__(self, arm, n_modes: int = 2, step_deg: float = 10.0, distances: str = "exact"):
