@@ -280,3 +280,13 @@ def test_arm_polylines():
         fl.modes.arm_polylines(arm, q, None, amplitude=0.1)
     with pytest.raises(ValueError, match="q_r"):
         fl.modes.arm_polylines(arm, [0.0, 0.0])
+
+
+def test_against_workbook_fem_with_rotary_inertia():
+    """Cross-check with the workbook's own FE beam and its tip-body frequency equation (M_D = 0 there)."""
+    rho, EI, L, m_D, J_D = 0.7425, 2.4114e3, 1.5, 2.0, 0.05
+    md = link_modes(rho, EI, L, m_D, J_D, 0.0, 3)
+    fe = fl.fem.Cantilever(L, EI, rho, 30, tip_mass=m_D, tip_inertia=J_D).eigenfrequencies_hz(3)
+    np.testing.assert_allclose(md.freq_hz, fe, rtol=1e-6)
+    bl = fl.fem.tip_mass_beta_l(3, m_D / (rho * L), J_D / (rho * L**3))
+    np.testing.assert_allclose(md.beta * L, bl, rtol=1e-10)
