@@ -120,7 +120,7 @@ def rk4(f: Callable[[float, np.ndarray], np.ndarray], y0, t_end: float, dt: floa
     Examples
     --------
     >>> t, Y = rk4(lambda t, y: -y, [1.0], 1.0, 0.1)
-    >>> abs(Y[-1, 0] - np.exp(-1.0)) < 1e-6
+    >>> bool(abs(Y[-1, 0] - np.exp(-1.0)) < 1e-6)
     True
     """
     y = np.array(y0, dtype=float)

@@ -580,6 +580,11 @@ def mcg(q, qd, p, M, c, g):
             if ak != 0.0:
                 for l in range(N):
                     M[k, l] += Jr[r] * ak * Ar[r, l]
+    for k in range(N):
+        for l in range(k + 1, N):
+            s = 0.5 * (M[k, l] + M[l, k])
+            M[k, l] = s
+            M[l, k] = s
 
 
 def ug(q, p):

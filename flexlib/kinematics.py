@@ -1,0 +1,171 @@
+"""Flexible planar kinematics of Paper C, Eqs. (C.1)-(C.19).
+
+Frames follow Section C.2.1: the rigid frame of link i sits at joint i with cumulative transformation
+``W_i = W_{i-1} E_{i-1} A_i`` (C.5), ``A_i`` the joint rotation (C.6) and ``E_i = [[1, -w'_ie], [w'_ie, 1]]`` the
+linearised rotation by the elastic tip slope of link i (C.7). Points of link i are ``p_i = r_i + W_i [x, w_i(x)]``
+(C.3), tips ``r_{i+1} = r_i + W_i [ℓ_i, w_ie]`` (C.4).
+
+Erratum handled here: (C.18) prints ``Ẇ_i = Ŵ_{i-1} A_i + Ŵ_{i-1} Ȧ_i``; the product rule needs the time
+derivative of the first factor, ``Ẇ_i = dŴ_{i-1}/dt A_i + Ŵ_{i-1} Ȧ_i`` (checked against finite differences in
+``tests/test_kinematics.py``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["S", "rotation", "elastic_rotation", "FlexFrames", "frames", "frame_rates", "link_points",
+           "tip_deflections"]
+
+#: The planar skew matrix of Eq. (C.16).
+S = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def rotation(q: float) -> np.ndarray:
+    """Joint rotation matrix A_i, Eq. (C.6).
+
+    Examples
+    --------
+    >>> rotation(np.pi / 2).round(12)
+    array([[ 0., -1.],
+           [ 1.,  0.]])
+    """
+    c, s = np.cos(q), np.sin(q)
+    return np.array([[c, -s], [s, c]])
+
+
+def elastic_rotation(dw_e: float) -> np.ndarray:
+    """Linearised rotation by the elastic tip slope w'_ie, Eq. (C.7): ``E = I + w'_ie S``."""
+    return np.eye(2) + dw_e * S
+
+
+@dataclass(frozen=True)
+class FlexFrames:
+    """Frames of the flexible arm (C.3)-(C.9).
+
+    Attributes
+    ----------
+    W : ndarray (n, 2, 2)
+        Cumulative transformations W_i (C.5).
+    W_hat : ndarray (n + 1, 2, 2)
+        ``Ŵ_i = W_i E_i`` (frame at the tip of link i; ``Ŵ_0 = I``).
+    r : ndarray (n + 1, 2)
+        Joint positions r_1 .. r_n and the end point r_{n+1} (C.4), m.
+    alpha : ndarray (n,)
+        Orientations α_i (C.8), rad.
+    alpha_hat : ndarray (n + 1,)
+        Orientations α̂_i (C.9) for i = 1 .. n+1, rad.
+    """
+
+    W: np.ndarray
+    W_hat: np.ndarray
+    r: np.ndarray
+    alpha: np.ndarray
+    alpha_hat: np.ndarray
+
+
+def _check(name, x, n=None):
+    x = np.asarray(x, dtype=float).ravel()
+    if n is not None and x.size != n:
+        raise ValueError(f"{name} must have {n} entries, got {x.size}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} contains NaN or inf")
+    return x
+
+
+def frames(q_r, lengths, w_e, dw_e) -> FlexFrames:
+    """Evaluate Eqs. (C.3)-(C.9) for joint angles and elastic tip deflections/slopes.
+
+    Parameters
+    ----------
+    q_r : array_like (n,)
+        Joint angles q_ri, rad.
+    lengths : array_like (n,)
+        Link lengths ℓ_i, m (> 0).
+    w_e, dw_e : array_like (n,)
+        Tip deflections w_ie (m) and slopes w'_ie (rad) of every link, Eqs. (C.2), (C.7).
+
+    Returns
+    -------
+    FlexFrames
+
+    Examples
+    --------
+    >>> f = frames([0, 0], [1.0, 1.0], [0.0, 0.0], [0.0, 0.0])
+    >>> f.r[-1]
+    array([2., 0.])
+    """
+    q_r = _check("q_r", q_r)
+    n = q_r.size
+    lengths = _check("lengths", lengths, n)
+    if np.any(lengths <= 0):
+        raise ValueError(f"lengths must be positive (m), got {lengths}")
+    w_e, dw_e = _check("w_e", w_e, n), _check("dw_e", dw_e, n)
+    W = np.empty((n, 2, 2))
+    W_hat = np.empty((n + 1, 2, 2))
+    r = np.zeros((n + 1, 2))
+    W_hat[0] = np.eye(2)
+    for i in range(n):
+        W[i] = W_hat[i] @ rotation(q_r[i])                       # (C.5)
+        W_hat[i + 1] = W[i] @ elastic_rotation(dw_e[i])
+        r[i + 1] = r[i] + W[i] @ np.array([lengths[i], w_e[i]])  # (C.4)
+    alpha = np.cumsum(q_r) + np.concatenate([[0.0], np.cumsum(dw_e)[:-1]])      # (C.8)
+    alpha_hat = np.concatenate([[0.0], np.cumsum(q_r)]) + np.concatenate([[0.0], np.cumsum(dw_e)])  # (C.9)
+    return FlexFrames(W, W_hat, r, alpha, alpha_hat)
+
+
+def frame_rates(q_r, qd_r, dw_e, dw_e_rate) -> np.ndarray:
+    """Time derivatives Ẇ_i of the cumulative transformations, Eqs. (C.16)-(C.19) with (C.18) corrected.
+
+    Parameters
+    ----------
+    q_r, qd_r : array_like (n,)
+        Joint angles (rad) and rates (rad/s).
+    dw_e, dw_e_rate : array_like (n,)
+        Tip slopes w'_ie and their rates ẇ'_ie (1/s).
+
+    Returns
+    -------
+    ndarray (n, 2, 2)
+    """
+    q_r, qd_r = _check("q_r", q_r), _check("qd_r", qd_r)
+    n = q_r.size
+    dw_e, dw_e_rate = _check("dw_e", dw_e, n), _check("dw_e_rate", dw_e_rate, n)
+    W_hat, W_hat_dot = np.eye(2), np.zeros((2, 2))
+    out = np.empty((n, 2, 2))
+    for i in range(n):
+        A = rotation(q_r[i])
+        A_dot = S @ A * qd_r[i]                                  # (C.16)
+        W = W_hat @ A
+        W_dot = W_hat_dot @ A + W_hat @ A_dot                    # (C.18), corrected
+        out[i] = W_dot
+        E = elastic_rotation(dw_e[i])
+        E_dot = S * dw_e_rate[i]                                 # (C.17)
+        W_hat_dot = W_dot @ E + W @ E_dot                        # (C.19)
+        W_hat = W @ E
+    return out
+
+
+def link_points(frames_: FlexFrames, i: int, x, w) -> np.ndarray:
+    """Points p_i(x) = r_i + W_i [x, w_i(x)] of link i (0-based), Eq. (C.3); returns (len(x), 2) in m."""
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    w = np.broadcast_to(np.asarray(w, dtype=float), x.shape)
+    return frames_.r[i] + (frames_.W[i] @ np.vstack([x, w])).T
+
+
+def tip_deflections(q_f, phi_e) -> np.ndarray:
+    """Tip deflections w_ie = Σ_j φ_ij(ℓ_i) q_fij, Eqs. (C.2), (C.25).
+
+    Parameters
+    ----------
+    q_f : array_like (..., n, n_f)
+        Modal coordinates, m.
+    phi_e : array_like (n, n_f)
+        Tip values of the mode shapes.
+
+    Returns
+    -------
+    ndarray (..., n)
+    """
+    return np.einsum("...ij,ij->...i", np.asarray(q_f, dtype=float), np.asarray(phi_e, dtype=float))
