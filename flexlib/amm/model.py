@@ -211,7 +211,10 @@ class AssumedModesModel:
             m_l = float(arm.rho_A[i] * arm.length[i])
             sl = slice(n + i * self.n_modes, n + (i + 1) * self.n_modes)
             k[sl] = m_l * omega**2
-            zeta = _nonneg(f"arm.damping_ratio[{i}]", np.asarray(arm.damping_ratio[i], dtype=float)[: self.n_modes])
+            zeta = _nonneg(f"arm.damping_ratio[{i}]", np.atleast_1d(np.asarray(arm.damping_ratio[i], dtype=float)))
+            if zeta.size < self.n_modes:   # more modes than listed ratios: the last ratio applies to the rest
+                zeta = np.concatenate([zeta, np.full(self.n_modes - zeta.size, zeta[-1])])
+            zeta = zeta[: self.n_modes]
             if structural_damping:
                 d[sl] = 2 * zeta * (np.sqrt(k[sl] * m_l) if damping == "modal" else np.sqrt(k[sl] / m_l))
         self.k_diag, self.d_diag = k, d
