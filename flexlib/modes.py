@@ -353,6 +353,8 @@ def link_modes(rho, EI, length, m_D, J_D, M_D, n_modes) -> LinkModes:
             p3 + mu * lm * p0 + eta * lm**2 * p1,     # Eq. (C.36) / beta^3
         ])
         _, sv, vt = np.linalg.svd(Mx)
+        if sv[-1] > 1e-7 * sv[0]:  # the boundary-condition matrix must be singular at a true root
+            raise RuntimeError(f"beta*L={lm} is not an accurate root (singular values {sv}); please report")
         stable[i] = vt[-1]
     # normalisation, Eq. (C.40): int rho phi_j phi_k + [phi, phi'](L) [[m, M], [M, J]] [phi, phi'](L)^T = m_l delta
     tmp = LinkModes(rho, EI, L, m_D, J_D, M_D, n_modes, beta, omega, omega / (2 * math.pi),
