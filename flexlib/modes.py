@@ -17,7 +17,9 @@ With ``lam = beta*L`` and the dimensionless tip loads ``mu = m_D/(rho L)``, ``et
 
 which for ``eta = 0`` is the classical tip-mass/tip-inertia frequency equation. Roots are bracketed by sign
 changes of ``g / (cosh * scale)`` on a fine grid (log-spaced near zero, so huge tip masses whose first root tends
-to zero are still caught) and refined with :func:`scipy.optimize.brentq`. Mode shapes are evaluated in the
+to zero are still caught) and refined with :func:`scipy.optimize.brentq`; a Wittrick-Williams eigenvalue count
+(:func:`count_roots_below`, independent of sign changes) then certifies that no root was skipped (two roots
+inside one grid cell would cancel their sign changes) — if not, the scan is repeated 40x finer. Mode shapes are evaluated in the
 numerically stable basis ``A sin + B cos + C exp(-beta x) + D exp(-beta (L - x))``; the constants ``c1..c4`` of
 (C.28) are reported as well (they satisfy C.37 exactly).
 """
@@ -45,6 +47,7 @@ __all__ = [
     "fit_hub_masses",
     "CLAMPED_FREE_BETA_L",
     "det_f_printed_f12",
+    "count_roots_below",
     "arm_polylines",
 ]
 
@@ -158,29 +161,61 @@ def det_f_printed_f12(lam, mu: float, eta: float, j: float):
     return F11 * F22 - F12 * F21
 
 
+def count_roots_below(lam: float, mu: float, eta: float, j: float) -> int:
+    """Number of eigenvalues ``beta L`` below ``lam`` of the clamped-mass beam (Wittrick-Williams count).
+
+    The count is ``J0 + s{K}``: ``J0`` eigenvalues of the clamped-clamped beam below ``lam``
+    (``J0 = i - (1 - (-1)^i sgn(1 - cos cosh))/2``, ``i = floor(lam/pi)``) plus the number of negative
+    eigenvalues of the 2x2 tip dynamic stiffness ``K_beam(lam) - lam^4 [[mu, eta], [eta, j]]`` (dimensionless,
+    EI = rho = L = 1). It does not rely on sign changes, so it certifies that the bracketing of
+    Eq. (C.39) missed no root. Undefined exactly at an eigenvalue.
+
+    Examples
+    --------
+    >>> count_roots_below(3.0, 0.0, 0.0, 0.0), count_roots_below(5.0, 0.0, 0.0, 0.0)   # 1.8751, 4.6941
+    (1, 2)
+    """
+    s, c, E = math.sin(lam), math.cos(lam), math.exp(-lam)
+    p0, p1 = np.array([s, c, E, 1.0]), np.array([c, -s, -E, 1.0])
+    p2, p3 = np.array([-s, -c, E, 1.0]), np.array([-c, s, -E, 1.0])
+    N = np.array([[1.0, -E], [-1.0, -E], [1.0, 0.0], [0.0, 1.0]])   # stable-basis coefficients with w(0)=w'(0)=0
+    kin = np.array([p0 @ N, lam * (p1 @ N)])                        # (w, w') at the tip
+    force = np.array([-lam**3 * (p3 @ N), lam**2 * (p2 @ N)])        # (shear force, moment) applied at the tip
+    Kb = force @ np.linalg.inv(kin)
+    K = 0.5 * (Kb + Kb.T) - lam**4 * np.array([[mu, eta], [eta, j]])
+    i = math.floor(lam / math.pi)
+    j0 = i - (1 - (-1) ** i * np.sign(1.0 / math.cosh(lam) - c)) / 2
+    return int(round(j0)) + int(np.sum(np.linalg.eigvalsh(K) < 0))
+
+
 def _find_roots(n_modes: int, mu: float, eta: float, j: float) -> np.ndarray:
-    """First ``n_modes`` positive roots of g, bracketed by sign changes (never skips a simple root)."""
+    """First ``n_modes`` positive roots of g: bracketed by sign changes, certified by a Wittrick-Williams count."""
     f = lambda x: float(_characteristic_scaled(x, mu, eta, j))  # noqa: E731
     # Adding (positive semi-definite) tip mass lowers every eigenvalue (Rayleigh), so root n lies below the
-    # clamped-free root n < (n - 1/2) pi + 0.02; the grid is log-spaced near zero, then uniform (0.004).
+    # clamped-free root n < (n - 1/2) pi + 0.02; the grid is log-spaced near zero, then uniform.
     lam_hi = (n_modes - 0.5) * math.pi + 0.5
-    grid = np.unique(np.concatenate([np.geomspace(1e-6, 0.2, 400), np.arange(0.2, lam_hi, 0.004)]))
-    vals = _characteristic_scaled(grid, mu, eta, j)
-    roots = []
-    for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) <= 0):
-        a, b = grid[k], grid[k + 1]
-        if vals[k] == 0.0:
-            r = a
-        else:
-            r = brentq(f, a, b, xtol=1e-14, rtol=1e-15, maxiter=200)
-        if not roots or r - roots[-1] > 1e-9:
-            roots.append(r)
-        if len(roots) == n_modes:
-            break
-    if len(roots) < n_modes:
-        raise RuntimeError(f"found only {len(roots)} of n_modes={n_modes} roots below beta*L={lam_hi:.2f} "
-                           f"(mu={mu}, eta={eta}, j={j}); please report")
-    return np.asarray(roots)
+    for step in (0.004, 0.0001):
+        grid = np.unique(np.concatenate([np.geomspace(1e-6, 0.2, 400), np.arange(0.2, lam_hi, step)]))
+        vals = _characteristic_scaled(grid, mu, eta, j)
+        roots = []
+        for k in np.flatnonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) <= 0):
+            a, b = grid[k], grid[k + 1]
+            r = a if vals[k] == 0.0 else brentq(f, a, b, xtol=1e-14, rtol=1e-15, maxiter=200)
+            if not roots or r - roots[-1] > 1e-9:
+                roots.append(r)
+            if len(roots) == n_modes:
+                break
+        if len(roots) == n_modes and _certified(roots, mu, eta, j):
+            return np.asarray(roots)
+    raise RuntimeError(f"could not certify {n_modes} roots below beta*L={lam_hi:.2f} (mu={mu}, eta={eta}, j={j}); "
+                       f"found {len(roots)}; please report")
+
+
+def _certified(roots, mu, eta, j) -> bool:
+    """True if exactly k roots lie below the midpoint before root k+1 and n just above the last one."""
+    below = [0.5 * roots[0]] + [0.5 * (a + b) for a, b in zip(roots[:-1], roots[1:])]
+    ok = all(count_roots_below(x, mu, eta, j) == k for k, x in enumerate(below))
+    return ok and count_roots_below(roots[-1] * (1 + 1e-7) + 1e-9, mu, eta, j) == len(roots)
 
 
 # ------------------------------------------------------------------------------------------------ modes

@@ -290,3 +290,22 @@ def test_against_workbook_fem_with_rotary_inertia():
     np.testing.assert_allclose(md.freq_hz, fe, rtol=1e-6)
     bl = fl.fem.tip_mass_beta_l(3, m_D / (rho * L), J_D / (rho * L**3))
     np.testing.assert_allclose(md.beta * L, bl, rtol=1e-10)
+
+
+def test_wittrick_williams_count_certifies_roots():
+    """The eigenvalue count below a trial beta L agrees with an FE model and exposes a skipped root."""
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        m = 10 ** rng.uniform(-1, 2)
+        r = rng.uniform(-1, 1)
+        m_D, M_D, J_D = m, m * r, m * r**2 + 10 ** rng.uniform(-2, 1)
+        f_fe = _fe_frequencies(1.0, 1.0, 1.0, m_D, J_D, M_D, 6, n_el=40)
+        lam_fe = np.sqrt(2 * math.pi * f_fe)                  # beta L with EI = rho = L = 1
+        for lam in rng.uniform(0.05, 15.0, 8):
+            if np.min(np.abs(lam_fe - lam)) < 1e-3:
+                continue
+            assert fl.modes.count_roots_below(lam, m_D, M_D, J_D) == int(np.sum(lam_fe < lam))
+    md = link_modes(1.0, 1.0, 1.0, 2.0, 0.5, 0.3, 3)
+    lam = md.beta
+    assert fl.modes._certified(list(lam), 2.0, 0.3, 0.5)
+    assert not fl.modes._certified([lam[0], lam[2]], 2.0, 0.3, 0.5)   # a skipped root is detected
