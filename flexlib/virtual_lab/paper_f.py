@@ -156,6 +156,8 @@ def generate_calibration(root: Path, seed: int) -> str:
     write_scan(out / "cloud.pcd", scan)
     write_json(out / "truth.json", truth)
     write_json(out / "metadata.json", _common_meta(cam, spec, seed, {
+        "description": "Camera image + OS1-64 scan of the four-hole calibration target at about 1.4 m "
+                       "(Figs. F.7, F.8, reprojection error of Sec. F.4)",
         "scene": "calibration: four-hole target (1.4 x 1.0 m, 4 x d0.24 m on 0.5 x 0.4 m) on a stand, "
                  "wall 1.3 m behind it, floor",
         "tuned_to": "Sec. F.4: target about 1.4 m away; thesis reprojection error 1.87 px (not tuned)"}))
@@ -181,8 +183,11 @@ def generate_mooring(root: Path, seed: int) -> str:
     write_json(out / "truth.json", {
         "T_cam_lidar": _pose_list(invert_transform(T_LIDAR_CAM)), "T_world_lidar": _pose_list(T_wl),
         "T_world_cam": _pose_list(T_wc), "bollard_top_centres_world_m": tops,
-        "bollard_head_radius_m": [0.24 * s for _, s in bollards]})
+        "bollard_head_radius_m": [0.24 * s for _, s in bollards],
+        "bollard_base_half_size_m": [0.30 * s for _, s in bollards], "bollard_base_height_m": 0.04})
     write_json(out / "metadata.json", _common_meta(cam, spec, seed + 1, {
+        "description": "Camera image + OS1-64 scan of a quay with two bollards from a rig on a ship "
+                       "(Figs. F.9-F.11, bollard position of Sec. F.3.2)",
         "scene": "mooring: quay edge with fender, water (no LiDAR return), two yellow tee-head bollards, "
                  "container, crate, bucket, building; rig 2.2 m above the quay, pitched down 18 deg",
         "world_frame": "z up, quay surface z = 0, quay edge at x = 2 m",
@@ -237,6 +242,8 @@ def generate_study(root: Path, seed: int) -> str:
     write_json(out / "metadata.json", {
         "generator": "flexlib.virtual_lab.paper_f", "seed": seed + 2, "synthetic": True,
         "thesis": "Paper F, Sec. F.5 claim: two beams per circle suffice (not tested in the thesis)",
+        "description": "100 pass-through-filtered LiDAR scans of the target: 1-6 m x 16/32/64 beams, range "
+                       "noise 0-3 cm, 24 random poses (accuracy study beyond the thesis)",
         "scene": "calibration target with stand, wall 1.3 m behind, floor; LiDAR 1 m above the floor",
         "lidar": {"model": "Ouster OS1-like, 16/32/64 beams over +-16.6 deg, 2048 columns",
                   "frame": "x forward, y left, z up", "column_azimuth": "pi - 2 pi column / n_columns"},
