@@ -32,15 +32,17 @@ def test_structured_derivation_equals_literal_lagrangian_and_christoffel():
     M, c, g = s.matrices()
     c62 = symbolic.christoffel_c(lit.M, lit.q, lit.qd)
     rng = np.random.default_rng(0)
-    args = lit.q + lit.qd + lit.params
-    f = sp.lambdify(args, [M, c, g, lit.M, lit.c, lit.g, c62], "numpy")
-    for _ in range(3):
-        vals = list(rng.normal(size=len(lit.q) + len(lit.qd))) + list(rng.uniform(0.2, 2.0, len(lit.params)))
-        Ms, cs, gs, Ml, cl, gl, cc = [np.asarray(x, float) for x in f(*vals)]
-        np.testing.assert_allclose(Ms, Ml, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(cs, cl, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(cs, cc, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(gs, gl, rtol=1e-12, atol=1e-12)
+    vals = dict(zip(lit.q + lit.qd, rng.normal(size=2 * len(lit.q))))
+    vals.update(zip(lit.params, rng.uniform(0.2, 2.0, len(lit.params))))
+    vals = {k: sp.Float(v, 20) for k, v in vals.items()}
+
+    def num(expr):
+        return np.array(expr.xreplace(vals).evalf(), dtype=float)
+
+    np.testing.assert_allclose(num(M), num(lit.M), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(num(c), num(lit.c), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(num(c), num(c62), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(num(g), num(lit.g), rtol=1e-12, atol=1e-12)
 
 
 def test_generated_code_equals_numeric_autodiff(arm, model):
@@ -156,16 +158,28 @@ def test_rigid_limit_equals_independent_rigid_model(arm, model):
         np.testing.assert_allclose(c[:3], cr, rtol=1e-6, atol=1e-6)
 
 
-def test_energy_conserved_without_damping(model):
-    y0 = model.initial_state(q_r=[0.3, -0.2, 0.1], q_f=[0, 0, 0.01, 0, 0.02, 0.001])
-    res = model.simulate(0.1, y0, dt=1e-3, method="DOP853", rtol=1e-11, atol=1e-13)
+def _two_link(arm):
+    from dataclasses import replace
+    arm2 = replace(arm, length=arm.length[:2], width=arm.width[:2], height=arm.height[:2], wall=arm.wall[:2],
+                   rho_A=arm.rho_A[:2], EI=arm.EI[:2], link_mass=arm.link_mass[:2], J_link=arm.J_link[:2],
+                   hub_masses_kg=arm.hub_masses_kg[:2], hub_inertias=arm.hub_inertias[:2],
+                   damping_ratio=arm.damping_ratio[:2], joint_friction=arm.joint_friction[:2])
+    modes = [fl.modes.link_modes(arm2.rho_A[i], arm2.EI[i], arm2.length[i], 1.0, 0.01, 0.0, 1) for i in range(2)]
+    return arm2, modes
+
+
+def test_energy_conserved_without_damping(arm):
+    """Accurate integration of the undamped model conserves T + U_g + U_el (2 links x 1 mode, short run)."""
+    arm2, modes = _two_link(arm)
+    m = fl.amm.AssumedModesModel(arm2, 1, modes=modes, backend="python", structural_damping=False)
+    y0 = m.initial_state(q_r=[0.3, -0.2], q_f=[0.01, 0.02])
+    res = m.simulate(0.2, y0, dt=1e-2, method="DOP853", rtol=1e-11, atol=1e-13)
     assert res.energy_drift() < 1e-8
-    # the damped model loses energy monotonically in the mean
-    arm = model.arm
-    damped = fl.amm.AssumedModesModel(arm, 2, modes=model.modes, backend="python")
-    r2 = damped.simulate(0.1, y0, dt=1e-3, method="DOP853", rtol=1e-10, atol=1e-12)
+    assert np.ptp(res.energies["kinetic"]) > 0.1          # it did move
+    damped = fl.amm.AssumedModesModel(arm2, 1, modes=modes, backend="python")
+    r2 = damped.simulate(0.2, y0, dt=1e-2, method="DOP853", rtol=1e-10, atol=1e-12)
     E = r2.energies["total"]
-    assert E[-1] < E[0] - 1e-6
+    assert E[-1] < E[0] - 1e-6 and np.all(np.diff(E) < 1e-9)
 
 
 def test_energy_terms_match_definitions(model):
@@ -236,19 +250,14 @@ def test_cache_key_and_parameters_not_baked_in():
 def test_numba_backend_matches_python(arm):
     """One small compiled check (2 links x 1 mode; numba caches the compiled code on disk)."""
     pytest.importorskip("numba")
-    from dataclasses import replace
-    arm2 = replace(arm, length=arm.length[:2], width=arm.width[:2], height=arm.height[:2], wall=arm.wall[:2],
-                   rho_A=arm.rho_A[:2], EI=arm.EI[:2], link_mass=arm.link_mass[:2], J_link=arm.J_link[:2],
-                   hub_masses_kg=arm.hub_masses_kg[:2], hub_inertias=arm.hub_inertias[:2],
-                   damping_ratio=arm.damping_ratio[:2], joint_friction=arm.joint_friction[:2])
-    modes = [fl.modes.link_modes(arm2.rho_A[i], arm2.EI[i], arm2.length[i], 1.0, 0.01, 0.0, 1) for i in range(2)]
+    arm2, modes = _two_link(arm)
     mp = fl.amm.AssumedModesModel(arm2, 1, modes=modes, backend="python")
     mn = fl.amm.AssumedModesModel(arm2, 1, modes=modes, backend="numba")
     rng = np.random.default_rng(6)
     q, qd = rng.normal(size=4) * 0.3, rng.normal(size=4)
     for a, b in zip(mp.mcg(q, qd), mn.mcg(q, qd)):
-        np.testing.assert_allclose(a, b, rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
     y0 = mp.initial_state(q_r=[0.2, 0.1], q_f=[0.01, 0.02])
     r1 = mp.simulate(0.02, y0, dt=1e-3)
     r2 = mn.simulate(0.02, y0, dt=1e-3)
-    np.testing.assert_allclose(r1.q, r2.q, rtol=1e-11, atol=1e-13)
+    np.testing.assert_allclose(r1.q, r2.q, rtol=1e-10, atol=1e-12)

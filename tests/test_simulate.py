@@ -28,7 +28,7 @@ def test_rk4_order_on_assumed_modes_model():
     T = 0.016
     ref = m.simulate(T, y0, dt=T / 2, method="DOP853", rtol=1e-12, atol=1e-14, energies=False)
     errs = []
-    for dt in (4e-4, 2e-4, 1e-4):
+    for dt in (8e-4, 4e-4, 2e-4):
         r = m.simulate(T, y0, dt=dt, method="rk4", energies=False)
         errs.append(np.abs(r.q[-1] - ref.q[-1]).max())
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))

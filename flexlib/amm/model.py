@@ -18,7 +18,7 @@ from .. import simulate as _sim
 __all__ = ["AssumedModesModel", "Energies", "pack_params", "jit_module"]
 
 _JIT_CACHE: dict = {}
-_JIT_ORDER = ("kin", "pos", "gram", "mcg", "ug", "tips", "rhs", "rk4_run")
+_JIT_ORDER = ("kin", "pos", "gram", "work_arrays", "mcg_w", "mcg", "ug", "tips", "rhs_w", "rhs", "rk4_run")
 
 
 def jit_module(mod):
@@ -42,7 +42,7 @@ def jit_module(mod):
     sys.modules[name] = jm
     spec.loader.exec_module(jm)
     for fn in _JIT_ORDER:
-        setattr(jm, fn, numba.njit(cache=True, fastmath=False)(getattr(jm, fn)))
+        setattr(jm, fn, numba.njit(cache=True, fastmath=True)(getattr(jm, fn)))
     ns = types.SimpleNamespace(**{fn: getattr(jm, fn) for fn in _JIT_ORDER}, N=jm.N, N_PARAMS=jm.N_PARAMS,
                                module=jm)
     _JIT_CACHE[key] = ns

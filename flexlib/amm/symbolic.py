@@ -233,6 +233,26 @@ class StructuredArm:
         return M, c, g
 
 
+def _jmul(X, Y):
+    """Product of two jets (value, rate, acceleration at q̈ = 0) of (a I + b S) pairs: Leibniz's rule."""
+    v = _mul(X[0], Y[0])
+    d1 = _mul(X[1], Y[0])
+    d2 = _mul(X[0], Y[1])
+    dot = (d1[0] + d2[0], d1[1] + d2[1])
+    a1, a2, a3 = _mul(X[2], Y[0]), _mul(X[1], Y[1]), _mul(X[0], Y[2])
+    acc = (a1[0] + 2 * a2[0] + a3[0], a1[1] + 2 * a2[1] + a3[1])
+    return (v, dot, acc)
+
+
+def _jadd(X, Y):
+    return tuple((X[k][0] + Y[k][0], X[k][1] + Y[k][1]) for k in range(3))
+
+
+def _jconst(pair):
+    z = (sp.Integer(0), sp.Integer(0))
+    return (pair, z, z)
+
+
 def derive(n_links: int = 3, n_modes: int = 2) -> StructuredArm:
     """Derive the assumed-modes model of the planar n-link arm, Eqs. (C.1)-(C.19), (C.41)-(C.64).
 
@@ -265,10 +285,11 @@ def derive(n_links: int = 3, n_modes: int = 2) -> StructuredArm:
     N = len(q)
     I2 = (sp.Integer(1), sp.Integer(0))
     e1, e2 = (sp.Integer(1), sp.Integer(0)), (sp.Integer(0), sp.Integer(1))
-    r = (sp.Integer(0), sp.Integer(0))
-    E_prod = I2
-    theta = sp.Integer(0)
-    V, groups, mu = [], [], []
+    zero2 = (sp.Integer(0), sp.Integer(0))
+    r = (zero2, zero2, zero2)                # jets (value, rate, acceleration at q̈ = 0)
+    E_prod = _jconst(I2)
+    theta, theta_dot = sp.Integer(0), sp.Integer(0)
+    V, Vj, groups, mu = [], [], [], []
     Gblocks = []
     rot = []
     alpha = [sp.Integer(0)] * N            # coefficients of α_i in q (C.8)
@@ -278,16 +299,18 @@ def derive(n_links: int = 3, n_modes: int = 2) -> StructuredArm:
         phie, dphie = P[f"phie_{i + 1}"], P[f"dphie_{i + 1}"]
         v, w, Z = P[f"v_{i + 1}"], P[f"w_{i + 1}"], P[f"z_{i + 1}"]
         qfi = qf[i]
-        theta = theta + qr[i]
-        W = _mul(_rot(theta), E_prod)                        # (C.5)
+        theta, theta_dot = theta + qr[i], theta_dot + qd[i]
+        R = (_rot(theta), (-sp.sin(theta) * theta_dot, sp.cos(theta) * theta_dot),
+             (-sp.cos(theta) * theta_dot**2, -sp.sin(theta) * theta_dot**2))
+        W = _jmul(R, E_prod)                                 # (C.5)
         alpha = list(alpha)
         alpha[i] = sp.Integer(1)
         rot.append((P["Jh"][i], list(alpha)))                # hub i rotates with α_i (C.42)
-        start = len(V)
-        V.append(r)
-        V.append(_apply(W, e1))
-        for j in range(nf):
-            V.append(tuple(e * qfi[j] for e in _apply(W, e2)))
+        start = len(Vj)
+        Vj.append(r)
+        Vj.append(W)
+        for j in range(nf):   # W e_2 q_fij = W (i q_fij) in the complex reading of a I + b S
+            Vj.append(_jmul(W, ((sp.Integer(0), qfi[j]), (sp.Integer(0), qd[n + i * nf + j]), zero2)))
         m_l = rho * ell
         Gb = sp.zeros(2 + nf, 2 + nf)
         Gb[0, 0] = m_l + P["mh"][i]
@@ -299,31 +322,30 @@ def derive(n_links: int = 3, n_modes: int = 2) -> StructuredArm:
             for k in range(nf):
                 Gb[2 + j, 2 + k] = Z[j][k]
         Gblocks.append(Gb)
-        groups.append((start, len(V)))
+        groups.append((start, len(Vj)))
         mu += [m_l + P["mh"][i], rho * ell**2 / 2] + list(v)
         w_e = sum(phie[j] * qfi[j] for j in range(nf))
         dw_e = sum(dphie[j] * qfi[j] for j in range(nf))
-        r = tuple(r[k] + _apply(W, (ell, w_e))[k] for k in range(2))   # (C.4)
-        tips.append(r)
-        E_prod = _mul(E_prod, (sp.Integer(1), dw_e))                  # (C.7)
+        w_e_dot = sum(phie[j] * qd[n + i * nf + j] for j in range(nf))
+        dw_e_dot = sum(dphie[j] * qd[n + i * nf + j] for j in range(nf))
+        r = _jadd(r, _jmul(W, ((ell, w_e), (sp.Integer(0), w_e_dot), zero2)))          # (C.4)
+        tips.append(r[0])
+        E_prod = _jmul(E_prod, ((sp.Integer(1), dw_e), (sp.Integer(0), dw_e_dot), zero2))  # (C.7)
         for j in range(nf):
             alpha[n + i * nf + j] = dphie[j]                          # α gains w'_ie (C.8)
     # payload at r_{n+1}, rotating with α̂_{n+1} (C.9), (C.44)
-    start = len(V)
-    V.append(r)
+    start = len(Vj)
+    Vj.append(r)
     Gblocks.append(sp.Matrix([[P["mp"]]]))
-    groups.append((start, len(V)))
+    groups.append((start, len(Vj)))
     mu.append(P["mp"])
     rot.append((P["Jp"], list(alpha)))
     tip_index = [g[0] for g in groups[1:]]
     G = sp.diag(*Gblocks)
-    J, Jd = [], []
-    for Va in V:
-        rows = [[sp.diff(e, s) for s in q] for e in Va]
-        J.append(rows)
-        # J̇ q̇ = d²/ds² V(q + s q̇) at s = 0 = Σ_k ∂(J q̇)/∂q_k q̇_k
-        Jd.append(tuple(sum(sp.diff(sum(rw[k] * qd[k] for k in range(N) if rw[k] != 0), q[m]) * qd[m]
-                            for m in range(N)) for rw in rows))
+    # J_a = ∂V_a/∂q by differentiation; J̇_a q̇ is the acceleration part of the jet (forward-mode rule)
+    V = [v[0] for v in Vj]
+    J = [[[sp.diff(e, s) for s in q] for e in Va] for Va in V]
+    Jd = [v[2] for v in Vj]
     return StructuredArm(n, nf, q, qd, flat, V, J, Jd, groups, G, mu, rot, tip_index, tips,
                          time.perf_counter() - t0)
 
@@ -456,11 +478,17 @@ def christoffel_c(M: sp.Matrix, q: list, qd: list) -> sp.Matrix:
 _KERNEL_TEMPLATE = '''
 def rhs(y, tau, p, kdiag, ddiag, out, Mw, cw, gw):
     """ÿ = M⁻¹(τ - c - g - K q - D q̇), Eq. (C.61); y = [q, q̇]; writes [q̇, q̈] into out."""
+    V, J, Jd, G, mu, Jr, Ar, H, hd = work_arrays(p)
+    b = np.empty({N})
+    rhs_w(y, tau, p, kdiag, ddiag, out, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
+
+
+def rhs_w(y, tau, p, kdiag, ddiag, out, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b):
+    """:func:`rhs` with preallocated work arrays."""
     N = {N}
     q = y[:N]
     qd = y[N:]
-    mcg(q, qd, p, Mw, cw, gw)
-    b = np.empty(N)
+    mcg_w(q, qd, p, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd)
     for i in range(N):
         b[i] = tau[i] - cw[i] - gw[i] - kdiag[i] * q[i] - ddiag[i] * qd[i]
     # Cholesky factorisation M = L Lᵀ in place (M is symmetric positive definite)
@@ -507,20 +535,22 @@ def rk4_run(y0, dt, nsteps, tau_half, p, kdiag, ddiag, Y):
     k3 = np.empty(n2)
     k4 = np.empty(n2)
     tmp = np.empty(n2)
+    V, J, Jd, G, mu, Jr, Ar, H, hd = work_arrays(p)
+    b = np.empty(N)
     y = y0.copy()
     for i in range(n2):
         Y[0, i] = y[i]
     for s in range(nsteps):
-        rhs(y, tau_half[2 * s], p, kdiag, ddiag, k1, Mw, cw, gw)
+        rhs_w(y, tau_half[2 * s], p, kdiag, ddiag, k1, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
         for i in range(n2):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        rhs(tmp, tau_half[2 * s + 1], p, kdiag, ddiag, k2, Mw, cw, gw)
+        rhs_w(tmp, tau_half[2 * s + 1], p, kdiag, ddiag, k2, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
         for i in range(n2):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        rhs(tmp, tau_half[2 * s + 1], p, kdiag, ddiag, k3, Mw, cw, gw)
+        rhs_w(tmp, tau_half[2 * s + 1], p, kdiag, ddiag, k3, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
         for i in range(n2):
             tmp[i] = y[i] + dt * k3[i]
-        rhs(tmp, tau_half[2 * s + 2], p, kdiag, ddiag, k4, Mw, cw, gw)
+        rhs_w(tmp, tau_half[2 * s + 2], p, kdiag, ddiag, k4, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
         for i in range(n2):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             Y[s + 1, i] = y[i]
@@ -528,17 +558,30 @@ def rk4_run(y0, dt, nsteps, tau_half, p, kdiag, ddiag, Y):
 
 
 _MCG_TEMPLATE = '''
-def mcg(q, qd, p, M, c, g):
-    """Inertia matrix M(q), Coriolis/centripetal vector c(q, q̇) (C.62) and gravity vector g(q) (C.63), in place."""
+def work_arrays(p):
+    """Work arrays of :func:`mcg_w`; the Gram part depends on the parameters only and is filled here."""
     V = np.empty((NV, 2))
     J = np.zeros((NV, 2, N))
     Jd = np.empty((NV, 2))
-    kin(q, qd, p, V, J, Jd)
     G = np.zeros((NV, NV))
     mu = np.empty(NV)
     Jr = np.empty(NR)
     Ar = np.zeros((NR, N))
     gram(p, G, mu, Jr, Ar)
+    H = np.empty((2, N))
+    hd = np.empty(2)
+    return V, J, Jd, G, mu, Jr, Ar, H, hd
+
+
+def mcg(q, qd, p, M, c, g):
+    """Inertia matrix M(q), Coriolis/centripetal vector c(q, q̇) (C.62) and gravity vector g(q) (C.63), in place."""
+    V, J, Jd, G, mu, Jr, Ar, H, hd = work_arrays(p)
+    mcg_w(q, qd, p, M, c, g, V, J, Jd, G, mu, Jr, Ar, H, hd)
+
+
+def mcg_w(q, qd, p, M, c, g, V, J, Jd, G, mu, Jr, Ar, H, hd):
+    """:func:`mcg` with preallocated work arrays (J keeps its fixed zero pattern between calls)."""
+    kin(q, qd, p, V, J, Jd)
     for k in range(N):
         c[k] = 0.0
         g[k] = 0.0
@@ -546,8 +589,6 @@ def mcg(q, qd, p, M, c, g):
             M[k, l] = 0.0
     gx = p[N_PARAMS - 2]
     gy = p[N_PARAMS - 1]
-    H = np.empty((2, N))
-    hd = np.empty(2)
     for gi in range(NG):
         s0 = GROUPS[gi, 0]
         s1 = GROUPS[gi, 1]
@@ -573,18 +614,17 @@ def mcg(q, qd, p, M, c, g):
                 g[k] -= mu[a] * (jx * gx + jy * gy)
                 for ll in range(ng):
                     l = GCOLS[gi, ll]
-                    M[k, l] += jx * H[0, l] + jy * H[1, l]
+                    if l >= k:   # upper triangle only; mirrored below
+                        M[k, l] += jx * H[0, l] + jy * H[1, l]
     for r in range(NR):
         for k in range(N):
             ak = Ar[r, k]
             if ak != 0.0:
-                for l in range(N):
+                for l in range(k, N):
                     M[k, l] += Jr[r] * ak * Ar[r, l]
     for k in range(N):
         for l in range(k + 1, N):
-            s = 0.5 * (M[k, l] + M[l, k])
-            M[k, l] = s
-            M[l, k] = s
+            M[l, k] = M[k, l]
 
 
 def ug(q, p):
