@@ -188,12 +188,13 @@ def find_target_plane(scan: LidarScan, target: CircleTarget = CircleTarget(), *,
                       max_planes: int = 5, size_tol: float = 0.2, seed: int = 0) -> TargetPlane:
     """RANSAC planes (Open3D ``segment_plane``) until one has the target's size (Sec. F.2.2, Fig. F.7a).
 
-    Each plane's inliers are split into DBSCAN clusters, refitted by least squares, and their minimum-area
+    Each plane's inliers are split into pieces connected on the scan grid, refitted by least squares, and their minimum-area
     rectangle (OpenCV) must lie between the hole pattern's extent and the board's width x height (relative
     ``size_tol``): the board can be cut by the LiDAR's vertical field of view.
     """
     import cv2
     import open3d as o3d
+    from scipy import ndimage
 
     o3d.utility.random.seed(seed)
     remaining = np.arange(len(scan))
@@ -206,16 +207,16 @@ def find_target_plane(scan: LidarScan, target: CircleTarget = CircleTarget(), *,
         inl = np.asarray(inl, dtype=int)
         if inl.size < 50:
             break
-        sub = pc.select_by_index(inl)
-        # neighbouring rings must link up: eps grows with range and the vertical beam spacing
-        ring_step = np.radians(scan.vertical_fov_deg) / max(scan.n_beams - 1, 1)
-        rng_med = float(np.median(np.linalg.norm(scan.xyz[remaining[inl]], axis=1)))
-        eps = max(0.1, 1.6 * ring_step * rng_med)
-        labels = np.asarray(sub.cluster_dbscan(eps=eps, min_points=5))
         idx_all = remaining[inl]
         remaining = np.setdiff1d(remaining, idx_all)
-        if labels.max() < 0:
+        # split the inliers into pieces connected on the scan grid (ring x column, 8-neighbourhood): as good
+        # as a Euclidean clustering for one scan and far cheaper
+        grid = np.zeros((scan.n_beams, scan.n_columns), bool)
+        grid[scan.ring[idx_all], scan.column[idx_all]] = True
+        lab_img, n_lab = ndimage.label(grid, structure=np.ones((3, 3), bool))
+        if n_lab == 0:
             continue
+        labels = lab_img[scan.ring[idx_all], scan.column[idx_all]] - 1
         for lab in np.argsort(-np.bincount(labels[labels >= 0]))[:3]:
             idx = idx_all[labels == lab]
             if idx.size < 30:
