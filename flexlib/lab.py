@@ -150,7 +150,8 @@ def three_link_arm(payload_kg: float = 2.0, hub_masses_kg=None) -> ArmParams:
     Parameters
     ----------
     payload_kg : float
-        Payload mass m_p (kg), >= 0 (nominal 2 kg). Its inertia is J_p = 3.2e-4 kg m^2 * m_p / 2 kg.
+        Payload mass m_p (kg), >= 0 (nominal 2 kg). Its inertia is J_p = 3.2e-4 kg m^2 * m_p / 2 kg
+        (Table C.3 at m_p = 0 is reproduced only with J_p = 0: keeping J_p would give f32 = 88.30, not 88.82 Hz).
     hub_masses_kg : tuple of 3 floats, optional
         Override the inferred hub masses (m_h1, m_h2, m_h3), each >= 0.
 
