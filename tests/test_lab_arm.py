@@ -136,3 +136,12 @@ def test_fit_hub_masses_recovers_stored_values():
     assert fit["range_m_h2"][0] <= arm.hub_masses_kg[1] <= fit["range_m_h2"][1]
     assert fit["range_m_h3"][0] <= arm.hub_masses_kg[2] <= fit["range_m_h3"][1]
     assert max(abs(r) for v in fit["residual_hz"].values() for r in v) < 0.005
+
+
+def test_payload_inertia_vanishes_with_payload():
+    """Table C.3 (m_p = 0) needs J_p = 0: keeping the 2 kg payload's inertia moves f32 off the printed 88.82 Hz."""
+    import dataclasses
+    empty = fl.lab.three_link_arm(0.0)
+    assert empty.payload_inertia == 0.0
+    kept = dataclasses.replace(empty, payload_inertia=3.2e-4)
+    assert abs(fl.modes.arm_modes(kept, [0, 0, 0], 2)[2].freq_hz[1] - 88.82) > 0.1
