@@ -27,6 +27,7 @@ from ._raycast_f import (Material, R_FLU_CAM, Scene, T_from, board_with_holes, b
                          rot_xyz_deg, scan_lidar)
 
 JPEG_QUALITY = 95
+EXTRINSIC_DISTANCES = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
 
 # rig: camera mounted on the LiDAR (camera pose in the LiDAR frame), with a small mounting misalignment
 T_LIDAR_CAM = T_from(rot_xyz_deg(0.7, -1.2, 1.5) @ R_FLU_CAM, (0.03, -0.015, 0.11))
@@ -237,19 +238,42 @@ def generate_study(root: Path, seed: int) -> str:
                             "T_lidar_target": _pose_list(invert_transform(T_wl) @ T_wb)})
     out = root / "F_study"
     out.mkdir(parents=True, exist_ok=True)
+    # full camera + LiDAR calibrations at 1-6 m (64 beams), for the extrinsic error against distance
+    cam = triton_tri050s()
+    extrinsic = []
+    for k, d in enumerate(EXTRINSIC_DISTANCES):
+        pose = dict(lateral=rng.uniform(-0.1, 0.1), height=rng.uniform(-0.05, 0.05), yaw=rng.uniform(-8, 8),
+                    pitch=rng.uniform(-4, 4), roll=rng.uniform(-3, 3))
+        image, scan, truth = calibration_case(rng, cam.intrinsics(), ouster_os1_64(2048), distance=d, **pose)
+        az = np.arctan2(scan.xyz[:, 1], scan.xyz[:, 0])
+        s = scan.subset((np.linalg.norm(scan.xyz, axis=1) < d + 0.8) & (np.abs(az) < np.radians(70)))
+        name = f"ext{k:02d}"
+        arrays[f"{name}_xyz"] = s.xyz.astype(np.float32)
+        arrays[f"{name}_ring"] = s.ring.astype(np.uint8)
+        arrays[f"{name}_column"] = s.column.astype(np.uint16)
+        _save_image(out / f"{name}.jpg", image)
+        extrinsic.append({"case": name, "distance": float(d), "image": f"{name}.jpg",
+                          **{key: round(float(v), 6) for key, v in pose.items()},
+                          **{key: truth[key] for key in ("T_cam_lidar", "T_cam_target", "T_lidar_target",
+                                                         "target_distance_from_camera_m")}})
     np.savez_compressed(out / "scans.npz", **arrays)
-    write_json(out / "truth.json", {"cases": truth_cases})
+    write_json(out / "truth.json", {"cases": truth_cases, "extrinsic": extrinsic})
     write_json(out / "metadata.json", {
         "generator": "flexlib.virtual_lab.paper_f", "seed": seed + 2, "synthetic": True,
         "thesis": "Paper F, Sec. F.5 claim: two beams per circle suffice (not tested in the thesis)",
         "description": "100 pass-through-filtered LiDAR scans of the target: 1-6 m x 16/32/64 beams, range "
-                       "noise 0-3 cm, 24 random poses (accuracy study beyond the thesis)",
+                       "noise 0-3 cm, 24 random poses; plus 6 camera+LiDAR shots at 1-6 m (accuracy study "
+                       "beyond the thesis)",
         "scene": "calibration target with stand, wall 1.3 m behind, floor; LiDAR 1 m above the floor",
         "lidar": {"model": "Ouster OS1-like, 16/32/64 beams over +-16.6 deg, 2048 columns",
                   "frame": "x forward, y left, z up", "column_azimuth": "pi - 2 pi column / n_columns"},
         "files": {"scans.npz": "per case caseNNN_xyz (float32 m), caseNNN_ring (uint8), caseNNN_column (uint16); "
                                "pass-through filtered: range < distance + 0.8 m, |azimuth| < 70 deg",
-                  "truth.json": "per case: group, beams, distance, noise, pose offsets (deg/m), T_lidar_target"},
+                  "extNN.jpg": "camera image of extrinsic case NN (as in F_calibration); its scan is extNN_* in "
+                               "scans.npz",
+                  "truth.json": "cases: group, beams, distance, noise, pose offsets (deg/m), T_lidar_target; "
+                                "extrinsic: distance, pose offsets, T_cam_lidar, T_cam_target, T_lidar_target"},
+        "camera": _common_meta(cam, ouster_os1_64(2048), seed, {})["camera"],
         "tuned_to": "nothing: a simulation study"})
     return "F_study"
 
