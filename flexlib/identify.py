@@ -205,15 +205,22 @@ def decay_from_peaks(t, y, n_periods: int | None = None):
             "n_peaks": int(amps.size)}
 
 
-def frequency_fft(t, y, pad_factor: int = 8) -> float:
+def frequency_fft(t, y, pad_factor: int = 8, resample: bool = False) -> float:
     """Dominant frequency of y(t), Hz: Hann-windowed, zero-padded FFT with a parabolic fit of the log peak.
 
-    The samples must be (nearly) uniformly spaced.
+    The samples must be uniformly spaced; with ``resample=True`` a record with gaps (skipped camera frames) is
+    first interpolated linearly onto a uniform grid at the median time step.
     """
     t, y = check_track(t, y)
     dt = np.diff(t)
     if np.ptp(dt) > 1e-3 * np.mean(dt):
-        raise ValueError("frequency_fft needs uniformly sampled data (time steps vary by > 0.1 %)")
+        if not resample:
+            raise ValueError("frequency_fft needs uniformly sampled data (time steps vary by > 0.1 %); "
+                             "pass resample=True to interpolate over gaps")
+        step = float(np.median(dt))
+        grid = np.arange(t[0], t[-1] + 0.5 * step, step)
+        t, y = grid, np.interp(grid, t, y)
+        dt = np.diff(t)
     y = (y - y.mean()) * np.hanning(y.size)
     nfft = int(2 ** math.ceil(math.log2(y.size * max(1, int(pad_factor)))))
     spec = np.abs(np.fft.rfft(y, nfft))
@@ -245,7 +252,7 @@ def fit_damped_sine(t, y, freq_guess_hz: float | None = None):
     """
     t, y = check_track(t, y)
     tt = t - t[0]
-    f0 = frequency_fft(t, y) if freq_guess_hz is None else check_positive("freq_guess_hz", freq_guess_hz)
+    f0 = frequency_fft(t, y, resample=True) if freq_guess_hz is None else check_positive("freq_guess_hz", freq_guess_hz)
     y0 = float(np.mean(y[len(y) // 2:]))
     A0 = float(np.max(np.abs(y - y0)))
     w0 = 2 * math.pi * f0

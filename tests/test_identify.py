@@ -93,5 +93,11 @@ def test_nan_in_recording_is_rejected():
     y[17] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         idf.frequency_fft(t, y)
+    t2, y2 = damped_sine()
+    keep = np.ones(t2.size, bool)
+    keep[[50, 51, 300]] = False                      # skipped frames
+    with pytest.raises(ValueError, match="uniformly"):
+        idf.frequency_fft(t2[keep], y2[keep])
+    assert idf.frequency_fft(t2[keep], y2[keep], resample=True) == pytest.approx(3.24, rel=5e-3)
     with pytest.raises(ValueError, match="increasing"):
         idf.frequency_fft(t[::-1].copy(), np.zeros_like(t))
