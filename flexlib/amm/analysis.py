@@ -111,7 +111,7 @@ def bang_bang(amplitude: float = 50.0, period: float = 0.1, joint: int = 2, n: i
     return tau
 
 
-def linearize(model, q_eq, inputs=(0,), outputs="tip_y", eps: float = 1e-6):
+def linearize(model, q_eq, inputs=(0,), outputs="tip_y", locked=(), eps: float = 1e-6):
     """Linear state-space model ``ẋ = A x + B u``, ``y = C x`` of (C.60) about an equilibrium ``q_eq``, q̇ = 0.
 
     At q̇ = 0 the Coriolis vector and its Jacobian vanish (c is quadratic in q̇), so
@@ -129,6 +129,8 @@ def linearize(model, q_eq, inputs=(0,), outputs="tip_y", eps: float = 1e-6):
     outputs : {"tip_y", "tip_xy", "joints"} or ndarray (p, N)
         ``"tip_y"``: end-point coordinate normal to the straight arm direction (linearised ∂r_{n+1}/∂q);
         ``"joints"``: the joint angles; or an explicit output matrix on q.
+    locked : sequence of int
+        Joints (0-based) held fixed (brakes): their coordinates are removed from the model.
     eps : float
         Finite-difference step.
 
@@ -149,15 +151,21 @@ def linearize(model, q_eq, inputs=(0,), outputs="tip_y", eps: float = 1e-6):
         e = np.zeros(N)
         e[k] = eps
         dg[:, k] = (model.gravity(q_eq + e) - model.gravity(q_eq - e)) / (2 * eps)
-    Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((N, N)), np.eye(N)], [-Minv @ (dg + model.stiffness), -Minv @ model.damping]])
+    keep = np.array([k for k in range(N) if k not in set(locked)])
+    if any(i in set(locked) for i in inputs):
+        raise ValueError("an input joint cannot be locked")
+    Nk = keep.size
+    Minv = np.linalg.inv(M[np.ix_(keep, keep)])
+    Kt = (dg + model.stiffness)[np.ix_(keep, keep)]
+    Dt = model.damping[np.ix_(keep, keep)]
+    A = np.block([[np.zeros((Nk, Nk)), np.eye(Nk)], [-Minv @ Kt, -Minv @ Dt]])
     Eu = np.zeros((N, len(inputs)))
     for j, i in enumerate(inputs):
         Eu[i, j] = 1.0
-    B = np.vstack([np.zeros((N, len(inputs))), Minv @ Eu])
+    B = np.vstack([np.zeros((Nk, len(inputs))), Minv @ Eu[keep]])
     if isinstance(outputs, str):
         if outputs == "joints":
-            Cq = np.eye(N)[: model.n_links]
+            Cq = np.eye(N)[[k for k in range(model.n_links) if k not in set(locked)]]
         elif outputs in ("tip_y", "tip_xy"):
             Cq = np.empty((2, N))
             for k in range(N):
@@ -173,6 +181,7 @@ def linearize(model, q_eq, inputs=(0,), outputs="tip_y", eps: float = 1e-6):
             raise ValueError(f"outputs must be 'tip_y', 'tip_xy', 'joints' or a matrix, got {outputs!r}")
     else:
         Cq = np.atleast_2d(np.asarray(outputs, dtype=float))
+    Cq = Cq[:, keep]
     C = np.hstack([Cq, np.zeros_like(Cq)])
     tau_eq = model.gravity(q_eq) + model.k_diag * q_eq
     return control.ss(A, B, C, np.zeros((C.shape[0], B.shape[1]))), tau_eq

@@ -396,21 +396,38 @@ class AssumedModesModel:
         t0 = time.perf_counter()
         info = {"dt": dt}
         if method == "rk4":
-            if torque is None:
-                tau_half = np.zeros((2 * nsteps + 1, N))
-            else:
-                tau_half = np.array([tau_at(m * dt / 2) for m in range(2 * nsteps + 1)])
+            # inputs at the start (right limit), middle and end (left limit) of every step
+            tau_st = np.zeros((nsteps, 3, N))
+            if torque is not None:
+                eps = 1e-9 * dt
+                for s_ in range(nsteps):
+                    t_s = s_ * dt
+                    tau_st[s_, 0] = tau_at(t_s + eps)
+                    tau_st[s_, 1] = tau_at(t_s + dt / 2)
+                    tau_st[s_, 2] = tau_at(t_s + dt - eps)
             if self._fast is not None:
                 Y = np.empty((nsteps + 1, 2 * N))
                 try:
-                    self._fast.rk4_run(y0, dt, nsteps, tau_half, self.params, self.k_diag, self.d_diag, Y)
+                    self._fast.rk4_run(y0, dt, nsteps, tau_st, self.params, self.k_diag, self.d_diag, Y)
                 except ValueError as exc:   # M(q) lost definiteness: the state blew up
                     raise FloatingPointError(f"RK4 diverged with dt={dt} s ({exc}); use a smaller step") from exc
                 t = np.arange(nsteps + 1) * dt
             else:
+                # the same stage-wise inputs as the compiled loop (plain-Python RK4, Section C.4.3)
                 prog = _sim.Progress(t_end) if progress else None
-                t, Y = _sim.rk4(lambda tt, y: self.rhs(tt, y, tau_half[int(round(2 * tt / dt))]), y0, t_end, dt,
-                                progress=prog)
+                t = np.arange(nsteps + 1) * dt
+                Y = np.empty((nsteps + 1, 2 * N))
+                y = y0.copy()
+                Y[0] = y
+                for s_ in range(nsteps):
+                    k1 = self.rhs(t[s_], y, tau_st[s_, 0])
+                    k2 = self.rhs(t[s_] + dt / 2, y + dt / 2 * k1, tau_st[s_, 1])
+                    k3 = self.rhs(t[s_] + dt / 2, y + dt / 2 * k2, tau_st[s_, 1])
+                    k4 = self.rhs(t[s_] + dt, y + dt * k3, tau_st[s_, 2])
+                    y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                    Y[s_ + 1] = y
+                    if prog is not None:
+                        prog(t[s_ + 1])
             if not np.all(np.isfinite(Y[-1])):
                 raise FloatingPointError(f"RK4 diverged with dt={dt} s; use a smaller step")
             info["nfev"] = 4 * nsteps
@@ -418,7 +435,7 @@ class AssumedModesModel:
             t_eval = np.arange(nsteps + 1) * dt
             prog = _sim.Progress(t_end, label=method) if progress else None
 
-            def f(tt, y):
+            def f(tt, y):  # noqa: E306
                 if prog is not None:
                     prog(tt)
                 return self.rhs(tt, y, tau_at(tt))

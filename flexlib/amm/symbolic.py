@@ -520,10 +520,11 @@ def rhs_w(y, tau, p, kdiag, ddiag, out, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, 
         out[N + i] = b[i]
 
 
-def rk4_run(y0, dt, nsteps, tau_half, p, kdiag, ddiag, Y):
+def rk4_run(y0, dt, nsteps, tau_st, p, kdiag, ddiag, Y):
     """Fixed-step classical RK4 (the thesis's integrator, Section C.4.3).
 
-    tau_half[m] is the input at t = m dt / 2 (m = 0 .. 2 nsteps); Y[k] receives the state at t = k dt.
+    tau_st[k, 0..2] is the input at the start (right limit), middle and end (left limit) of step k, so an input
+    that switches on a step boundary is applied exactly; Y[k] receives the state at t = k dt.
     """
     N = {N}
     n2 = 2 * N
@@ -541,16 +542,16 @@ def rk4_run(y0, dt, nsteps, tau_half, p, kdiag, ddiag, Y):
     for i in range(n2):
         Y[0, i] = y[i]
     for s in range(nsteps):
-        rhs_w(y, tau_half[2 * s], p, kdiag, ddiag, k1, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
+        rhs_w(y, tau_st[s, 0], p, kdiag, ddiag, k1, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
         for i in range(n2):
             tmp[i] = y[i] + 0.5 * dt * k1[i]
-        rhs_w(tmp, tau_half[2 * s + 1], p, kdiag, ddiag, k2, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
+        rhs_w(tmp, tau_st[s, 1], p, kdiag, ddiag, k2, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
         for i in range(n2):
             tmp[i] = y[i] + 0.5 * dt * k2[i]
-        rhs_w(tmp, tau_half[2 * s + 1], p, kdiag, ddiag, k3, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
+        rhs_w(tmp, tau_st[s, 1], p, kdiag, ddiag, k3, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
         for i in range(n2):
             tmp[i] = y[i] + dt * k3[i]
-        rhs_w(tmp, tau_half[2 * s + 2], p, kdiag, ddiag, k4, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
+        rhs_w(tmp, tau_st[s, 2], p, kdiag, ddiag, k4, Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
         for i in range(n2):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             Y[s + 1, i] = y[i]
