@@ -315,6 +315,18 @@ def test_calibrate_accepts_bare_xyz_cloud(small_scene):
     assert fu.pose_error(T, truth["T_cam_lidar"])[0] < 0.01
 
 
+def test_calibrate_infers_column_count_of_a_bare_cloud(small_scene):
+    intr, img, scan, truth = small_scene                  # a 1024-column scan, no ring/column given
+    T, _ = fu.calibrate(img, scan.xyz, intr)
+    assert fu.pose_error(T, truth["T_cam_lidar"])[0] < 0.01
+
+
+def test_cloud_circles_off_pattern_are_refused(small_scene):
+    _, _, scan, _ = small_scene
+    with pytest.raises(fu.FusionError, match="no four of them form"):
+        fu.detect_circles_cloud(scan, fu.CircleTarget(spacing_x=0.6))      # the scene's holes are 0.5 m apart
+
+
 def test_sparse_lidar_far_away_reports_too_few_circles():
     from flexlib.virtual_lab import paper_f
 

@@ -75,9 +75,10 @@ class LidarScan:
                     source: str = "cloud") -> "LidarScan":
         """Validated scan; NaN and zero-range points (no return) are dropped, an empty cloud is an error.
 
-        Without ``ring``/``column`` they are recovered from the point directions with ``spec`` (default
-        Ouster OS1-64, 2048 columns).
+        Without ``ring``/``column`` they are recovered from the point directions with ``spec`` (default: the
+        OS1-64's beams, with the number of columns inferred from the azimuth spacing of the points).
         """
+        column_count_known = spec is not None
         xyz = np.asarray(xyz, dtype=float)
         if xyz.ndim != 2 or xyz.shape[1] != 3:
             raise FusionError(f"{source}: points must be an N x 3 array, got shape {xyz.shape}")
@@ -93,7 +94,10 @@ class LidarScan:
             d_el = (spec.fov_up_deg - spec.fov_down_deg) / (spec.n_beams - 1)
             ring_ok = np.clip(np.rint((spec.fov_up_deg - el) / d_el), 0, spec.n_beams - 1).astype(int)
             az = np.arctan2(xyz[ok, 1], xyz[ok, 0])
-            col_ok = np.mod(np.rint((np.pi - az) / (2 * np.pi) * spec.n_columns), spec.n_columns).astype(int)
+            n_cols = spec.n_columns if column_count_known else _infer_columns(ring_ok, az, spec.n_columns)
+            col_ok = np.mod(np.rint((np.pi - az) / (2 * np.pi) * n_cols), n_cols).astype(int)
+            spec = LidarSpec(spec.n_beams, n_cols, spec.fov_up_deg, spec.fov_down_deg, spec.range_noise_m,
+                             spec.min_range_m, spec.max_range_m)
         else:
             ring_ok = np.asarray(ring).astype(int).ravel()[ok]
             col_ok = np.asarray(column).astype(int).ravel()[ok]
@@ -117,6 +121,21 @@ class LidarScan:
         keep = np.asarray(keep)
         return LidarScan(self.xyz[keep], self.ring[keep], self.column[keep], self.intensity[keep],
                          self.n_beams, self.n_columns, self.vertical_fov_deg)
+
+
+def _infer_columns(ring, az, default: int) -> int:
+    """Columns per revolution from the median azimuth step between neighbouring points of the same ring."""
+    steps = []
+    for r in np.unique(ring):
+        a = np.sort(az[ring == r])
+        if a.size > 10:
+            d = np.diff(a)
+            steps.append(d[d > 1e-6])
+    if not steps:
+        return default
+    step = float(np.median(np.concatenate(steps)))
+    n = int(np.rint(2 * np.pi / step))
+    return n if 64 <= n <= 8192 else default
 
 
 def write_scan(path: Path, scan: LidarScan) -> Path:

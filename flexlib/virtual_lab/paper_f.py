@@ -107,7 +107,9 @@ def _common_meta(cam, spec, seed, extra):
             "camera": {"model": cam.name, "width_px": intr.width, "height_px": intr.height, "fx_px": intr.fx,
                        "fy_px": intr.fy, "cx_px": intr.cx, "cy_px": intr.cy, "dist_k1_k2_p1_p2_k3": list(intr.dist),
                        "pixel_pitch_m": cam.pixel_pitch_m, "focal_length_m": cam.focal_length_m,
-                       "image_noise_dn": 2.0, "blur_px": 0.7, "image_format": f"JPEG q{JPEG_QUALITY}"},
+                       "image_noise_dn": 2.0, "blur_px": 0.7, "image_format": f"JPEG q{JPEG_QUALITY}",
+                       "image_format_reason": "with 2 DN sensor noise a lossless 5 MP PNG is about 12 MB; JPEG q95 "
+                                              "stays below 1 MB and its errors are below the noise"},
             "lidar": {"model": f"Ouster OS1-{spec.n_beams}-like", "n_beams": spec.n_beams,
                       "n_columns": spec.n_columns, "fov_up_deg": spec.fov_up_deg, "fov_down_deg": spec.fov_down_deg,
                       "range_noise_m": spec.range_noise_m, "frame": "x forward, y left, z up",
@@ -192,6 +194,9 @@ def generate_mooring(root: Path, seed: int) -> str:
         "scene": "mooring: quay edge with fender, water (no LiDAR return), two yellow tee-head bollards, "
                  "container, crate, bucket, building; rig 2.2 m above the quay, pitched down 18 deg",
         "world_frame": "z up, quay surface z = 0, quay edge at x = 2 m",
+        "T_world_cam_known": _pose_list(T_wc),
+        "T_world_cam_known_note": "the camera pose in the robot/world frame, known to the robot (Sec. F.3.2 "
+                                  "takes it from the camera's extrinsic calibration); equal to the truth here",
         "tuned_to": "Figs. F.9-F.11 (qualitative: a bollard a few metres away on a quay)"}))
     return "F_mooring"
 
