@@ -12,7 +12,8 @@ from .geometry import (FusionError, compose, invert_transform, make_transform, p
                        rotation_angle_deg, transform_points)
 from .image_target import ImageCircles, camera_target_pose, detect_circles_image
 from .lidar import (CloudCircles, LidarScan, LidarSpec, TargetPlane, detect_circles_cloud, edge_points,
-                    find_circles_2d, find_target_plane, fit_circle_fixed_radius, lidar_target_pose, read_scan, write_scan)
+                    find_circles_2d, find_target_plane, fit_circle_fixed_radius, lidar_target_pose, read_scan,
+                    write_scan)
 from .segment import ColourSegmenter, Detection, MaskRCNNSegmenter, Segmenter
 from .target import CircleTarget, pattern_residual, sort_anticlockwise
 

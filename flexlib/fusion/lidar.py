@@ -16,7 +16,8 @@ from .geometry import FusionError, make_transform, rigid_transform_svd
 from .target import CircleTarget, pattern_residual, sort_anticlockwise
 
 __all__ = ["LidarSpec", "LidarScan", "read_scan", "write_scan", "TargetPlane", "find_target_plane",
-           "edge_points", "fit_circle_fixed_radius", "find_circles_2d", "detect_circles_cloud", "CloudCircles", "lidar_target_pose"]
+           "edge_points", "fit_circle_fixed_radius", "find_circles_2d", "detect_circles_cloud", "CloudCircles",
+           "lidar_target_pose"]
 
 
 @dataclass(frozen=True)
@@ -207,9 +208,9 @@ def find_target_plane(scan: LidarScan, target: CircleTarget = CircleTarget(), *,
                       max_planes: int = 5, size_tol: float = 0.2, seed: int = 0) -> TargetPlane:
     """RANSAC planes (Open3D ``segment_plane``) until one has the target's size (Sec. F.2.2, Fig. F.7a).
 
-    Each plane's inliers are split into pieces connected on the scan grid, refitted by least squares, and their minimum-area
-    rectangle (OpenCV) must lie between the hole pattern's extent and the board's width x height (relative
-    ``size_tol``): the board can be cut by the LiDAR's vertical field of view.
+    Each plane's inliers are split into pieces connected on the scan grid, refitted by least squares, and
+    their minimum-area rectangle (OpenCV) must lie between the hole pattern's extent and the board's
+    width x height (relative ``size_tol``): the board can be cut by the LiDAR's vertical field of view.
     """
     import cv2
     import open3d as o3d
