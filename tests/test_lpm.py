@@ -185,3 +185,15 @@ def test_bad_input(beam):
         LumpedBeam("beam", 3)
     with pytest.raises(ValueError, match="t_eval"):
         LumpedBeam(beam, 3).simulate([0.0, 0.0])
+
+
+def test_tip_body_at_segment_centre_stiffens_the_model(beam):
+    # lumping the tip body into the last segment's centre (the thesis's reading) shortens its lever arm:
+    # static deflection drops and the first frequency rises; the 'tip' placement tracks Euler-Bernoulli
+    at_tip = LumpedBeam(beam, 10, tip_mass_kg=2.5)
+    at_com = LumpedBeam(beam, 10, tip_mass_kg=2.5, tip_load_at="segment_com")
+    assert at_com.static_tip_deflection(2.5) < at_tip.static_tip_deflection(2.5)
+    f_tip, f_com = at_tip.natural_frequencies_hz(1)[0], at_com.natural_frequencies_hz(1)[0]
+    f_eb = beam.eigenfrequencies_hz(1, tip_mass_kg=2.5)[0]
+    assert f_com > 1.05 * f_tip
+    assert abs(f_tip / f_eb - 1) < 0.005
