@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 __all__ = ["SimResult", "rk4", "reference", "check_step", "Progress"]
 
@@ -171,6 +170,8 @@ def reference(f: Callable[[float, np.ndarray], np.ndarray], y0, t_eval, method: 
     nfev : int
         Number of right-hand-side evaluations.
     """
+    from scipy.integrate import solve_ivp   # imported here: loading the package stays fast
+
     t_eval = np.asarray(t_eval, dtype=float)
     if t_eval.ndim != 1 or t_eval.size < 2 or np.any(np.diff(t_eval) <= 0):
         raise ValueError("t_eval must be a strictly increasing 1-D array of at least two times")

@@ -28,7 +28,19 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import sympy as sp
+
+
+class _LazySympy:
+    """sympy is imported on first use, so loading cached generated code does not pay sympy's import time."""
+
+    def __getattr__(self, name):
+        import sympy
+
+        globals()["sp"] = sympy
+        return getattr(sympy, name)
+
+
+sp = _LazySympy()
 
 __all__ = [
     "SymbolicArm",
@@ -580,54 +592,6 @@ def mcg(q, qd, p, M, c, g):
     mcg_w(q, qd, p, M, c, g, V, J, Jd, G, mu, Jr, Ar, H, hd)
 
 
-def mcg_w(q, qd, p, M, c, g, V, J, Jd, G, mu, Jr, Ar, H, hd):
-    """:func:`mcg` with preallocated work arrays (J keeps its fixed zero pattern between calls)."""
-    kin(q, qd, p, V, J, Jd)
-    for k in range(N):
-        c[k] = 0.0
-        g[k] = 0.0
-        for l in range(N):
-            M[k, l] = 0.0
-    gx = p[N_PARAMS - 2]
-    gy = p[N_PARAMS - 1]
-    for gi in range(NG):
-        s0 = GROUPS[gi, 0]
-        s1 = GROUPS[gi, 1]
-        ng = GNC[gi]
-        for a in range(s0, s1):
-            for d in range(2):
-                hd[d] = 0.0
-                for l in range(N):
-                    H[d, l] = 0.0
-            for b in range(s0, s1):
-                Gab = G[a, b]
-                if Gab != 0.0:
-                    for d in range(2):
-                        hd[d] += Gab * Jd[b, d]
-                        for kk in range(NC[b]):
-                            k = COLS[b, kk]
-                            H[d, k] += Gab * J[b, d, k]
-            for kk in range(NC[a]):
-                k = COLS[a, kk]
-                jx = J[a, 0, k]
-                jy = J[a, 1, k]
-                c[k] += jx * hd[0] + jy * hd[1]
-                g[k] -= mu[a] * (jx * gx + jy * gy)
-                for ll in range(ng):
-                    l = GCOLS[gi, ll]
-                    if l >= k:   # upper triangle only; mirrored below
-                        M[k, l] += jx * H[0, l] + jy * H[1, l]
-    for r in range(NR):
-        for k in range(N):
-            ak = Ar[r, k]
-            if ak != 0.0:
-                for l in range(k, N):
-                    M[k, l] += Jr[r] * ak * Ar[r, l]
-    for k in range(N):
-        for l in range(k + 1, N):
-            M[l, k] = M[k, l]
-
-
 def ug(q, p):
     """Gravitational potential energy U_g = -g_vᵀ Σ μ_a V_a, Eqs. (C.47)-(C.49)."""
     V = np.empty((NV, 2))
@@ -674,6 +638,68 @@ def _cse_lines(exprs, assigns, prefix="x"):
     repl, red = sp.cse(exprs, symbols=sp.numbered_symbols(prefix), optimizations=None, order="none")
     lines = [f"    {s} = {_print(e)}" for s, e in repl]
     lines += [f"    {a} = {_print(e)}" for a, e in zip(assigns, red)]
+    return lines
+
+
+
+def _unrolled_mcg(sym, uq, uqd, up) -> list[str]:
+    """Straight-line ``mcg_w``: Jacobian entries as local scalars, then H = G J and M = Jᵀ H per Gram group."""
+    N = sym.N
+    NV = len(sym.V)
+    exprs, names = [], []
+    nz = {}
+    for a in range(NV):
+        for d in range(2):
+            for k in range(N):
+                if sym.J[a][d][k] != 0:
+                    exprs.append(sym.J[a][d][k])
+                    names.append(f"J{a}_{d}_{k}")
+                    nz[(a, d, k)] = f"J{a}_{d}_{k}"
+            exprs.append(sym.Jd[a][d])
+            names.append(f"Jd{a}_{d}")
+    lines = [
+        "def mcg_w(q, qd, p, M, c, g, V, J, Jd, G, mu, Jr, Ar, H, hd):",
+        '    """:func:`mcg` with the Gram arrays precomputed (straight-line code; V, J, Jd, H, hd unused)."""',
+        *uq, *uqd, *up, *_cse_lines(exprs, names, prefix="y"),
+        "    gx = p[N_PARAMS - 2]",
+        "    gy = p[N_PARAMS - 1]",
+    ]
+    Macc: dict = {}
+    cacc: dict = {k: [] for k in range(N)}
+    gacc: dict = {k: [] for k in range(N)}
+    for gi, (s0, s1) in enumerate(sym.groups):
+        cols = sorted({k for a in range(s0, s1) for d in range(2) for k in range(N) if (a, d, k) in nz})
+        for a in range(s0, s1):
+            for d in range(2):
+                terms = [f"G[{a}, {b}] * Jd{b}_{d}" for b in range(s0, s1) if sym.G[a, b] != 0]
+                lines.append(f"    hd{a}_{d} = " + (" + ".join(terms) if terms else "0.0"))
+                for l in cols:
+                    terms = [f"G[{a}, {b}] * {nz[(b, d, l)]}" for b in range(s0, s1)
+                             if sym.G[a, b] != 0 and (b, d, l) in nz]
+                    if terms:
+                        lines.append(f"    h{a}_{d}_{l} = " + " + ".join(terms))
+                        for k in cols:
+                            if k <= l and (a, d, k) in nz:
+                                Macc.setdefault((k, l), []).append(f"{nz[(a, d, k)]} * h{a}_{d}_{l}")
+            for k in cols:
+                for d in range(2):
+                    if (a, d, k) in nz:
+                        cacc[k].append(f"{nz[(a, d, k)]} * hd{a}_{d}")
+                        gacc[k].append(f"mu[{a}] * {nz[(a, d, k)]} * {'gx' if d == 0 else 'gy'}")
+    for r, (_, arow) in enumerate(sym.rot):
+        idx = [k for k in range(N) if arow[k] != 0]
+        for k in idx:
+            for l in idx:
+                if k <= l:
+                    Macc.setdefault((k, l), []).append(f"Jr[{r}] * Ar[{r}, {k}] * Ar[{r}, {l}]")
+    for k in range(N):
+        for l in range(k, N):
+            e = " + ".join(Macc.get((k, l), [])) or "0.0"
+            lines.append(f"    M[{k}, {l}] = {e}")
+            if l > k:
+                lines.append(f"    M[{l}, {k}] = M[{k}, {l}]")
+        lines.append(f"    c[{k}] = " + (" + ".join(cacc[k]) or "0.0"))
+        lines.append(f"    g[{k}] = -(" + (" + ".join(gacc[k]) or "0.0") + ")")
     return lines
 
 
@@ -774,6 +800,8 @@ def generate_source(sym: "StructuredArm") -> str:
         '    """Gram matrix of mass moments G, first moments mu, rotational inertias Jr and angle rows Ar."""',
         *up, *gram_lines,
         "",
+        *_unrolled_mcg(sym, uq, uqd, up),
+        "",
         _MCG_TEMPLATE,
         textwrap.dedent(_KERNEL_TEMPLATE).replace("{N}", str(N)),
     ]
@@ -784,7 +812,9 @@ def derivation_hash(n_links: int, n_modes: int) -> str:
     """Hash of this module's source, sympy's version and (n, n_f): the cache key of the generated code."""
     h = hashlib.sha256()
     h.update(Path(__file__).read_bytes())
-    h.update(sp.__version__.encode())
+    from importlib.metadata import version
+
+    h.update(version("sympy").encode())
     h.update(f"{n_links},{n_modes}".encode())
     return h.hexdigest()[:16]
 
