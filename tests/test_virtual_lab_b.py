@@ -110,3 +110,60 @@ def test_sensor_offset_rigid_rotation(truth):
     assert d[1] == pytest.approx(q[b.tip_w] - q_ref[b.tip_w])
     assert d[0] < 0  # foreshortening pulls the tip towards the root
     assert abs(d[0]) < 1e-3
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the recorded datasets (data/B_*): schema, budget, and that the stored camera tracks are what they claim
+# ---------------------------------------------------------------------------------------------------------------
+CAMERA_SETS = ("B_static_load", "B_drop_test", "B_validation_drop")
+META_KEYS = {"generator", "seed", "synthetic", "tuned_to", "camera", "board", "camera_mount", "tip_body_kg",
+             "camera_kg", "dropped_kg", "schemas"}
+
+
+@pytest.mark.parametrize("name", CAMERA_SETS)
+def test_recorded_camera_dataset_schema_and_track(name):
+    import flexlib as fl
+
+    ds = fl.datasets.load(name)
+    meta = ds.meta
+    assert META_KEYS <= set(meta) and meta["synthetic"] is True
+    cam = meta["camera"]
+    assert {"model", "image_size", "fps", "pixel_size_m", "camera_matrix", "dist_coeffs", "exposure_s",
+            "decimation"} <= set(cam)
+    assert meta["board"]["squares"] == [7, 9] and meta["board"]["pattern_size"] == [8, 6]
+    frames = ds.csv("frames.csv", required=meta["schemas"]["frames.csv"])
+    assert len(ds.files("frames/*")) == frames["time_s"].size
+    track = ds.csv("camera_track.csv", required=["time_s", "x_m", "y_m", "z_m"])
+    true = ds.csv("truth_camera.csv", required=["time_s", "y_m"])
+    idx = np.searchsorted(true["time_s"], track["time_s"])
+    err = track["y_m"] - true["y_m"][idx]
+    assert np.sqrt(np.mean(err**2)) < 2e-4          # camera-centre pipeline error well below 1 mm
+    if name != "B_static_load":
+        assert "drop_time_s" in meta and meta["dropped_kg"] == 4.5
+        assert track["time_s"].size == frames["time_s"].size - len(meta["incomplete_frames"])
+
+
+def test_recorded_static_deflections_match_thesis_figures():
+    import flexlib as fl
+
+    tr = fl.datasets.load("B_static_load").csv("camera_track.csv", required=["y_m", "load_kg"])
+    y0 = tr["y_m"][tr["load_kg"] == 0].mean()
+    d45 = y0 - tr["y_m"][tr["load_kg"] == 4.5].mean()
+    d65 = y0 - tr["y_m"][tr["load_kg"] == 6.5].mean()
+    assert round(d45, 4) == 0.0403   # Sec. B.3.2
+    assert round(d65, 4) == 0.0583   # Sec. B.4
+
+
+def test_recorded_tracker_and_budget():
+    import flexlib as fl
+
+    ds = fl.datasets.load("B_laser_tracker")
+    tr = ds.csv("tracker.csv", required=["time_s", "x_m", "y_m", "z_m"])
+    np.testing.assert_allclose(np.diff(tr["time_s"]), 1e-3, atol=1e-9)
+    assert ds.meta["companion_dataset"] == "B_drop_test"
+    # 10 um tracker noise: residual of a smooth local fit before the drop
+    pre = tr["time_s"] < ds.meta["drop_time_s"] - 0.05
+    assert 5e-6 < np.std(tr["y_m"][pre]) < 2e-5
+    total = sum(p.stat().st_size for n in CAMERA_SETS + ("B_laser_tracker",)
+                for p in (ds.root / n).rglob("*") if p.is_file())
+    assert total <= 20 * 2**20

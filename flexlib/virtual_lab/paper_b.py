@@ -493,6 +493,12 @@ def _common_meta(rec: _Recorder, seed: int, ext: str) -> dict:
                                   "obliquely at the board (better-conditioned pose than a fronto-parallel view)"},
         "camera_kg": t.camera.mass_kg,
         "frame_format": ext,
+        "compaction": ("Budget: all Paper-B data <= 20 MB. Full 2048x2048 frames at 180 fps would be ~4 MB each; "
+                       "we keep every 5th frame (36 fps: >= 12 samples per cycle of the 2.4-2.9 Hz mode, enough for "
+                       "frequency and log-decrement fits), average 4x4 pixels (software binning: corners still "
+                       "located to ~0.04 px, camera centre to ~0.1 mm) and crop to the board's region of "
+                       "interest. Drop sets are JPEG quality 80 (~16 kB/frame; JPEG shifts the camera-centre "
+                       "estimate by < 0.05 mm), the static set lossless PNG."),
         "world_frame": "x along the beam (root to tip), y vertical up, z towards the board wall; origin at the "
                        "camera centre's rest position in this recording's unloaded state",
     }
@@ -543,6 +549,7 @@ def _write_static(root: Path, rec: _Recorder, seed: int) -> str:
     cols["load_kg"] = loads[trk.frame_index]
     datasets.write_csv(folder / "camera_track.csv", cols)
     meta.update({
+        "tension": _tension_text(truth),
         "description": "Static loading test: camera frames at rest unloaded (camera only at the tip), with 4.5 kg "
                        "and with 6.5 kg hung at the tip (Sec. B.3.2 delta_vE, Sec. B.4 6.5 kg check).",
         "tuned_to": ["delta_vE = 0.0403 m under 4.5 kg (Sec. B.3.2)", "0.0583 m under 6.5 kg by camera (Sec. B.4)"],
