@@ -74,7 +74,7 @@ class BoardSpec:
 
 
 def board_object_points(pattern_size, square_m: float) -> np.ndarray:
-    """Inner-corner coordinates ``(i s, j s, 0)`` in the board frame, row by row as OpenCV orders them.
+    """Inner-corner coordinates ``(i s, j s, 0)`` of the 7x9 board of Sec. B.3.2, row by row (OpenCV order).
 
     Parameters
     ----------
@@ -98,7 +98,7 @@ def board_object_points(pattern_size, square_m: float) -> np.ndarray:
 
 def detect_board(image: np.ndarray, pattern_size, method: str = "classic", refine: bool = True,
                  win: int = 5) -> np.ndarray | None:
-    """Inner corners of the checkerboard in a grey image, or ``None`` if the board is not found.
+    """Inner corners of the checkerboard (Sec. B.3.2) in a grey image, or ``None`` if the board is not found.
 
     ``method='classic'``: ``cv2.findChessboardCorners`` followed by ``cv2.cornerSubPix`` (``refine``);
     ``method='sb'``: ``cv2.findChessboardCornersSB`` (sub-pixel by construction). The order is made
@@ -151,7 +151,7 @@ def detect_board(image: np.ndarray, pattern_size, method: str = "classic", refin
 
 def board_pose(corners: np.ndarray, object_points: np.ndarray, camera_matrix: np.ndarray,
                dist_coeffs) -> tuple[np.ndarray, np.ndarray, float]:
-    """Board pose in the camera frame from detected corners: ``cv2.solvePnP`` (IPPE) + LM refinement.
+    """Board pose in the camera frame (Sec. B.3.2) from detected corners: ``cv2.solvePnP`` (IPPE) + LM.
 
     Returns
     -------
@@ -178,7 +178,7 @@ def board_pose(corners: np.ndarray, object_points: np.ndarray, camera_matrix: np
 
 
 def camera_centre_world(R_cb: np.ndarray, t_cb: np.ndarray, board: BoardSpec) -> np.ndarray:
-    """Camera optical centre in the world frame: ``c_w = R_wb (-R_cb^T t_cb) + t_wb``."""
+    """Camera optical centre in the world frame, ``c_w = R_wb (-R_cb^T t_cb) + t_wb`` (tip track, Fig. B.6)."""
     c_b = -np.asarray(R_cb).T @ np.asarray(t_cb)
     return np.asarray(board.R_wb, float) @ c_b + np.asarray(board.t_wb, float)
 
@@ -218,7 +218,7 @@ class Track:
 def track_frames(frames, times, camera_matrix, dist_coeffs, board: BoardSpec, *, origin=None,
                  method: str = "classic", min_frames: int = 10, max_rms_px: float = 1.0,
                  stride: int = 1, max_frames: int | None = None, name: str = "frames") -> Track:
-    """Camera-centre track from a sequence of frames (the pipeline of the module docstring).
+    """Camera-centre track from a sequence of frames (Sec. B.3.2, Figs B.6, B.8, B.9; see module docstring).
 
     Parameters
     ----------
@@ -290,7 +290,7 @@ def track_frames(frames, times, camera_matrix, dist_coeffs, board: BoardSpec, *,
 
 def track_dataset(ds, *, stride: int = 1, max_frames: int | None = None, method: str = "classic",
                   min_frames: int = 10, max_rms_px: float = 1.0) -> Track:
-    """Run :func:`track_frames` on a recorded camera dataset (``fl.datasets.load('B_drop_test')``).
+    """Run :func:`track_frames` (Sec. B.3.2) on a recorded camera dataset (``fl.datasets.load('B_drop_test')``).
 
     Reads the intrinsics, board and world origin from ``metadata.json`` and the frame list from
     ``frames.csv``; every frame file is checksum-verified on reading.

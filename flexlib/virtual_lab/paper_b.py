@@ -31,8 +31,7 @@ from __future__ import annotations
 
 import functools
 import math
-import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -228,7 +227,8 @@ def tension_report(truth: TruthB) -> dict:
         "static_6.5kg_m": {"thesis": TARGETS["static_6.5kg_m"], "truth": truth.camera_static_deflection(6.5)},
         "f_E_hz": {"thesis": TARGETS["f_E_hz"], "truth": fE},
         "f_Ev_hz": {"thesis": TARGETS["f_Ev_hz"], "truth": fv},
-        "zeta_1_drop": {"thesis_implied": TARGETS["zeta_1"], "truth": float(truth.damping_ratios(truth.drop_body, 1)[0])},
+        "zeta_1_drop": {"thesis_implied": TARGETS["zeta_1"],
+                        "truth": float(truth.damping_ratios(truth.drop_body, 1)[0])},
         "zeta_1_validation": {"truth": float(truth.damping_ratios(truth.validation_body, 1)[0])},
     }
 
@@ -270,8 +270,8 @@ def tension_report(truth: TruthB) -> dict:
 # ---------------------------------------------------------------------------------------------------------------
 def drop_response(truth: TruthB, body: TipBody, load_kg: float, t: np.ndarray, t_drop: float,
                   n_modes: int = 12) -> np.ndarray:
-    """DOF history ``q(t)`` (n_dof, len(t)) of the tip-load drop: static with ``load_kg`` until ``t_drop``,
-    then free damped vibration of the beam with ``body`` about its new equilibrium.
+    """DOF history ``q(t)`` (n_dof, len(t)) of the tip-load drop of Figs B.6/B.9: static with ``load_kg``
+    until ``t_drop``, then free damped vibration of the beam with ``body`` about its new equilibrium.
 
     Exact for the linear FE model with ``C = beta_R K``: each mode ``j`` obeys
     ``eta'' + 2 zeta_j omega_j eta' + omega_j^2 eta = 0`` with ``eta(0) = phi_j^T M (q0 - q_eq)``,
