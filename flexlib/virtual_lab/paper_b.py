@@ -513,8 +513,11 @@ def _tension_text(truth: TruthB) -> str:
             f"{te['tip_mass_needed_for_3.24Hz_kg']:.2f} kg at the tip, and even a rigid clamp with the nominal "
             f"EI (delta_vE = {te['delta_vE_rigid_clamp_nominal_EI_m']:.4f} m) gives only "
             f"{te['f_E_rigid_clamp_nominal_EI_hz']:.3f} Hz. The thesis's pair 3.24 / 2.42 Hz has a ratio "
-            f"{te['f_ratio_thesis']:.3f} that no linear beam with 2.8 vs 4.5 kg tip bodies reaches (truth "
-            f"{te['f_ratio_truth']:.3f}). Validation body: {r['f_Ev_hz']['truth']:.3f} Hz vs 2.42 Hz.")
+            f"{te['f_ratio_thesis']:.3f}; for point-like tip bodies on one linear beam the ratio is below "
+            f"sqrt(m_v / m_d) = sqrt(4.5 / {te['tip_mass_stated_kg']:.1f}) = "
+            f"{math.sqrt(4.5 / te['tip_mass_stated_kg']):.3f} even if the beam were massless (1.342 only with a "
+            f"massless camera as well); truth {te['f_ratio_truth']:.3f}. Validation body: "
+            f"{r['f_Ev_hz']['truth']:.3f} Hz vs 2.42 Hz ({r['f_Ev_hz']['truth'] / 2.42 - 1:+.1%}).")
 
 
 def _write_static(root: Path, rec: _Recorder, seed: int) -> str:
