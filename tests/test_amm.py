@@ -261,3 +261,62 @@ def test_numba_backend_matches_python(arm):
     r1 = mp.simulate(0.02, y0, dt=1e-3)
     r2 = mn.simulate(0.02, y0, dt=1e-3)
     np.testing.assert_allclose(r1.q, r2.q, rtol=1e-10, atol=1e-12)
+
+
+# ------------------------------------------------------------------ analysis helpers, FE cross-check
+from flexlib.amm import analysis, fe_arm  # noqa: E402
+
+
+def test_spectrum_bins_and_peaks():
+    t = np.arange(2000) * 1e-3
+    x = np.sin(2 * np.pi * 42.5 * t) + 0.3 * np.sin(2 * np.pi * 10.0 * t)
+    s = analysis.amplitude_spectrum(x, 1e-3)
+    assert s.freq_hz.size == 1025 and s.resolution_hz == pytest.approx(1000 / 2048)
+    assert s.rayleigh_hz == pytest.approx(0.5)
+    pk = analysis.spectral_peaks(s, 2)
+    assert abs(pk[0] - 10.0) <= s.resolution_hz / 2 + 1e-12 and abs(pk[1] - 42.5) <= s.resolution_hz / 2 + 1e-12
+    s2 = analysis.amplitude_spectrum(x, 1e-3, n_fft=2000)
+    np.testing.assert_allclose(analysis.spectral_peaks(s2, 2), [10.0, 42.5])
+    with pytest.raises(ValueError, match="n_fft"):
+        analysis.amplitude_spectrum(x, 1e-3, n_fft=100)
+    with pytest.raises(ValueError, match="dt"):
+        analysis.amplitude_spectrum(x, 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        analysis.amplitude_spectrum(np.full(10, np.nan), 1e-3)
+
+
+def test_bang_bang_profile():
+    tau = analysis.bang_bang(50.0, 0.1, joint=2, n=9)
+    assert tau(0.05)[2] == 50 and tau(0.15)[2] == -50 and tau(0.25)[2] == 0 and tau(0.05)[0] == 0
+    with pytest.raises(ValueError, match="period"):
+        analysis.bang_bang(50.0, 0.0)
+
+
+def test_fe_locked_arm_agrees_with_amm(arm, model):
+    f_fe = fe_arm.locked_arm_frequencies(arm, 10, 3)
+    f_fe_coarse = fe_arm.locked_arm_frequencies(arm, 2, 3)
+    assert np.all(f_fe_coarse >= f_fe * (1 - 1e-9))          # FE converges from above
+    f_amm = fe_arm.amm_locked_frequencies(model, n_freq=3)
+    assert np.all(f_amm >= f_fe * (1 - 1e-6))                # Rayleigh-Ritz upper bound
+    np.testing.assert_allclose(f_amm, f_fe, rtol=1e-3)
+    with pytest.raises(ValueError, match="n_elements_per_link"):
+        fe_arm.locked_arm_matrices(arm, 0)
+
+
+def test_linearisation_poles_match_generalised_eigenproblem(arm, model):
+    """Undamped, no gravity: the poles of the linear model are ±iω with K x = ω² M x."""
+    m0 = fl.amm.AssumedModesModel(arm, 2, modes=model.modes, gravity=(0, 0), backend="python",
+                                  structural_damping=False)
+    sys_, tau_eq = analysis.linearize(m0, np.zeros(9), inputs=(0,), outputs="joints")
+    assert np.allclose(tau_eq, 0)
+    w = np.sort(np.abs(sys_.poles()))
+    lam = np.sort(np.sqrt(np.abs(__import__("scipy.linalg").linalg.eigh(m0.stiffness, m0.mass_matrix(np.zeros(9)),
+                                                                        eigvals_only=True))))
+    np.testing.assert_allclose(w[::2], lam, rtol=1e-7, atol=1e-6)
+    # braked joints 2, 3: collocated channel minimum phase, non-collocated tip channel has RHP zeros
+    import control
+    sys_tip, _ = analysis.linearize(model, np.zeros(9), inputs=(0,), outputs="tip_y", locked=(1, 2))
+    z = control.zeros(sys_tip)
+    assert np.any(z[np.isfinite(z)].real > 1.0)
+    with pytest.raises(ValueError, match="locked"):
+        analysis.linearize(model, np.zeros(9), inputs=(1,), locked=(1,))
