@@ -46,7 +46,8 @@ def check_track(t, y, name: str = "y"):
     for arr, what in ((t, "time"), (y, name)):
         bad = ~np.isfinite(arr)
         if bad.any():
-            raise ValueError(f"{what} contains {int(bad.sum())} NaN/inf sample(s) (first at index {int(np.argmax(bad))})")
+            raise ValueError(f"{what} contains {int(bad.sum())} NaN/inf sample(s) "
+                             f"(first at index {int(np.argmax(bad))})")
     if np.any(np.diff(t) <= 0):
         raise ValueError("time must be strictly increasing")
     return t, y

@@ -197,3 +197,14 @@ def test_tip_body_at_segment_centre_stiffens_the_model(beam):
     f_eb = beam.eigenfrequencies_hz(1, tip_mass_kg=2.5)[0]
     assert f_com > 1.05 * f_tip
     assert abs(f_tip / f_eb - 1) < 0.005
+
+
+def test_drop_response_settling_from_straight_reaches_loaded_equilibrium(beam):
+    # the thesis's procedure: straight start, heavy pre-drop damping, then the drop
+    lb = LumpedBeam(beam, 2, segment_damping=400.0)
+    r = lb.drop_response(loaded_tip_kg=4.5, unloaded_tip_kg=0.0, t_end=3.0, t_drop=2.5, dt=5e-3,
+                         predrop_damping_factor=1.0, settle_from_straight=True)
+    before = r.t < 2.5
+    assert r.tip_deflection[0] == pytest.approx(0.0, abs=1e-12)
+    assert r.tip_deflection[before][-1] == pytest.approx(lb.static_tip_deflection(4.5), rel=1e-4)
+    assert r.tip_deflection[-1] < lb.static_tip_deflection(4.5)
