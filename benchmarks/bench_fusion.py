@@ -10,16 +10,8 @@ import cv2
 import numpy as np
 
 import flexlib as fl
+from _timing import best_of as _time
 from flexlib import fusion as fu
-
-
-def _time(fn, repeat=3):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main():

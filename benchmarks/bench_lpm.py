@@ -6,16 +6,8 @@ the same run, next to the static-deflection error against Eq. (B.3).
 import time
 
 import flexlib as fl
+from _timing import best_of as _time
 from flexlib.lpm import LumpedBeam
-
-
-def _time(fn, repeat=3):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main():

@@ -19,32 +19,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-__all__ = ["HollowRect", "Beam", "G", "check_positive", "clamped_free_lambdas"]
+from .checks import nonnegative, positive
+from .lab import GRAVITY
+
+__all__ = ["HollowRect", "Beam", "G", "clamped_free_lambdas"]
 
 #: Standard gravity used throughout Paper B, m/s^2 (the thesis's numbers are consistent with 9.81).
-G = 9.81
-
-
-def check_positive(name: str, value, allow_zero: bool = False) -> float:
-    """Return ``value`` as float, or raise ``ValueError`` naming ``name`` when it is not finite and > 0.
-
-    Examples
-    --------
-    >>> check_positive("width", 0.04)
-    0.04
-    """
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real number, got {value!r}") from exc
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    if allow_zero:
-        if v < 0:
-            raise ValueError(f"{name} must be >= 0, got {v!r}")
-    elif v <= 0:
-        raise ValueError(f"{name} must be > 0, got {v!r}")
-    return v
+G = GRAVITY
 
 
 @dataclass(frozen=True)
@@ -74,9 +55,9 @@ class HollowRect:
     wall: float
 
     def __post_init__(self):
-        w = check_positive("width", self.width)
-        h = check_positive("height", self.height)
-        t = check_positive("wall", self.wall)
+        w = positive("width", self.width)
+        h = positive("height", self.height)
+        t = positive("wall", self.wall)
         if 2 * t >= min(w, h):
             raise ValueError(f"wall must be < min(width, height)/2 = {min(w, h) / 2!r} m "
                              f"(a solid or impossible section), got {t!r} m")
@@ -123,13 +104,13 @@ class Beam:
     youngs_modulus: float
 
     def __post_init__(self):
-        check_positive("length", self.length)
-        check_positive("density", self.density)
-        check_positive("youngs_modulus", self.youngs_modulus)
+        positive("length", self.length)
+        positive("density", self.density)
+        positive("youngs_modulus", self.youngs_modulus)
         for attr in ("area", "second_moment"):
             if not hasattr(self.section, attr):
                 raise TypeError(f"section must provide '{attr}' (e.g. HollowRect), got {type(self.section).__name__}")
-            check_positive(f"section.{attr}", getattr(self.section, attr))
+            positive(f"section.{attr}", getattr(self.section, attr))
 
     # --- derived properties -------------------------------------------------------------------------------
     @property
@@ -149,7 +130,7 @@ class Beam:
 
     def uniform_load(self, g: float = G) -> float:
         """Distributed weight q = a*rho*g of the beam, N/m (the uniform load of Eq. (B.1))."""
-        return self.mass_per_length * check_positive("g", g)
+        return self.mass_per_length * positive("g", g)
 
     # --- statics, Eqs. (B.1)-(B.8) ---------------------------------------------------------------------------
     def uniform_load_tip_deflection(self, q: float | None = None) -> float:
@@ -157,22 +138,22 @@ class Beam:
 
         ``q`` (N/m) defaults to the beam's own weight a*rho*g.
         """
-        q = self.uniform_load() if q is None else check_positive("q", q, allow_zero=True)
+        q = self.uniform_load() if q is None else nonnegative("q", q)
         return q * self.length ** 4 / (8.0 * self.EI)
 
     def uniform_load_tip_slope(self, q: float | None = None) -> float:
         """Tip slope under a uniform load, delta_thetaA^u = q L^3 / (6 EI), Eq. (B.2), rad."""
-        q = self.uniform_load() if q is None else check_positive("q", q, allow_zero=True)
+        q = self.uniform_load() if q is None else nonnegative("q", q)
         return q * self.length ** 3 / (6.0 * self.EI)
 
     def end_load_tip_deflection(self, force: float) -> float:
         """Tip deflection under an end force, delta_vA^e = F L^3 / (3 EI), Eq. (B.3), m (positive down)."""
-        force = check_positive("force", force, allow_zero=True)
+        force = nonnegative("force", force)
         return force * self.length ** 3 / (3.0 * self.EI)
 
     def end_load_tip_slope(self, force: float) -> float:
         """Tip slope under an end force, delta_thetaA^e = F L^2 / (2 EI), Eq. (B.4), rad."""
-        force = check_positive("force", force, allow_zero=True)
+        force = nonnegative("force", force)
         return force * self.length ** 2 / (2.0 * self.EI)
 
     def tip_deflection(self, tip_mass_kg: float = 0.0, self_weight: bool = True, g: float = G) -> float:
@@ -185,13 +166,13 @@ class Beam:
         self_weight : bool
             Include the beam's own weight (uniform load).
         """
-        m = check_positive("tip_mass_kg", tip_mass_kg, allow_zero=True)
+        m = nonnegative("tip_mass_kg", tip_mass_kg)
         d = self.end_load_tip_deflection(m * g)
         return d + (self.uniform_load_tip_deflection(self.uniform_load(g)) if self_weight else 0.0)
 
     def tip_slope(self, tip_mass_kg: float = 0.0, self_weight: bool = True, g: float = G) -> float:
         """Total tip slope delta_thetaA = delta_thetaA^u + delta_thetaA^e, Eq. (B.5), rad."""
-        m = check_positive("tip_mass_kg", tip_mass_kg, allow_zero=True)
+        m = nonnegative("tip_mass_kg", tip_mass_kg)
         s = self.end_load_tip_slope(m * g)
         return s + (self.uniform_load_tip_slope(self.uniform_load(g)) if self_weight else 0.0)
 
@@ -206,7 +187,7 @@ class Beam:
         It is 3/2 of the analytic Eq. (B.3): one rigid element rotating about the wall gets the tip slope right
         (Eq. (B.7) equals Eq. (B.4)) but not the deflection.
         """
-        force = check_positive("force", force, allow_zero=True)
+        force = nonnegative("force", force)
         return self.length * force * self.length / self.equivalent_stiffness
 
     # --- dynamics --------------------------------------------------------------------------------------------
@@ -225,8 +206,8 @@ class Beam:
         >>> [round(float(f), 3) for f in b.eigenfrequencies_hz(2)]
         [8.165, 51.168]
         """
-        mu = check_positive("tip_mass_kg", tip_mass_kg, allow_zero=True) / self.mass
-        j = check_positive("tip_inertia", tip_inertia, allow_zero=True) / (self.mass * self.length ** 2)
+        mu = nonnegative("tip_mass_kg", tip_mass_kg) / self.mass
+        j = nonnegative("tip_inertia", tip_inertia) / (self.mass * self.length ** 2)
         lam = clamped_free_lambdas(n, mu, j)
         return lam ** 2 / (2 * math.pi * self.length ** 2) * math.sqrt(self.EI / self.mass_per_length)
 
@@ -265,8 +246,8 @@ def clamped_free_lambdas(n: int, mass_ratio: float = 0.0, inertia_ratio: float =
     """
     if int(n) != n or n < 1:
         raise ValueError(f"n must be an integer >= 1, got {n!r}")
-    mu = check_positive("mass_ratio", mass_ratio, allow_zero=True)
-    j = check_positive("inertia_ratio", inertia_ratio, allow_zero=True)
+    mu = nonnegative("mass_ratio", mass_ratio)
+    j = nonnegative("inertia_ratio", inertia_ratio)
     roots, lo, step = [], 1e-3, 0.01
     f_lo = _char_det(lo, mu, j)
     while len(roots) < n:

@@ -22,6 +22,10 @@ import numpy as np
 import scipy.linalg
 import scipy.optimize
 
+from .checks import nonnegative as _check_nonnegative
+from .checks import positive as _check_positive
+from .lab import GRAVITY
+
 __all__ = [
     "GRAVITY",
     "beam_element_matrices",
@@ -33,27 +37,6 @@ __all__ = [
     "tip_mass_beta_l",
 ]
 
-GRAVITY = 9.81  # m/s^2, the value the thesis uses for its deflections (Eq. (B.1) with q = a rho g)
-
-
-def _check_positive(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from None
-    if not np.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return v
-
-
-def _check_nonnegative(name: str, value: float) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number >= 0, got {value!r}") from None
-    if not np.isfinite(v) or v < 0.0:
-        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-    return v
 
 
 def beam_element_matrices(length: float, EI: float, rho_A: float) -> tuple[np.ndarray, np.ndarray]:

@@ -16,7 +16,8 @@ import math
 import numpy as np
 from scipy import optimize, signal
 
-from .beam import G, check_positive
+from .beam import G
+from .checks import count, nonnegative, positive
 
 __all__ = [
     "check_track", "stiffness_from_static", "segment_stiffness", "log_decrement", "damping_ratio",
@@ -66,19 +67,17 @@ def stiffness_from_static(deflection_m: float, length: float, tip_mass_kg: float
     >>> round(stiffness_from_static(0.0403, 2.32, tip_mass_kg=4.5), 1)
     3930.6
     """
-    d = check_positive("deflection_m", deflection_m)
-    L = check_positive("length", length)
+    d = positive("deflection_m", deflection_m)
+    L = positive("length", length)
     if (tip_mass_kg is None) == (force is None):
         raise ValueError("give exactly one of tip_mass_kg or force")
-    F = check_positive("force", force) if force is not None else check_positive("tip_mass_kg", tip_mass_kg) * g
+    F = positive("force", force) if force is not None else positive("tip_mass_kg", tip_mass_kg) * g
     return 2.0 * F * L ** 2 / (3.0 * d)
 
 
 def segment_stiffness(k_tE: float, n_segments: int) -> float:
     """Segment stiffness k_E = n_s k_tE, Eq. (B.13), N m/rad."""
-    if isinstance(n_segments, bool) or int(n_segments) != n_segments or n_segments < 1:
-        raise ValueError(f"n_segments must be an integer >= 1, got {n_segments!r}")
-    return int(n_segments) * check_positive("k_tE", k_tE)
+    return count("n_segments", n_segments) * positive("k_tE", k_tE)
 
 
 # --- damping --------------------------------------------------------------------------------------------------
@@ -93,9 +92,9 @@ def log_decrement(a_1: float, a_n: float, n_periods: float) -> float:
     >>> round(log_decrement(1.0, math.exp(-0.5), 10), 6)
     0.05
     """
-    a_1 = check_positive("a_1", a_1)
-    a_n = check_positive("a_n", a_n)
-    n = check_positive("n_periods", n_periods)
+    a_1 = positive("a_1", a_1)
+    a_n = positive("a_n", a_n)
+    n = positive("n_periods", n_periods)
     return math.log(a_1 / a_n) / n
 
 
@@ -108,7 +107,7 @@ def damping_ratio(log_dec: float) -> float:
     >>> round(damping_ratio(d), 12)
     0.02
     """
-    d = check_positive("log_dec", log_dec)
+    d = positive("log_dec", log_dec)
     return 1.0 / math.sqrt(1.0 + (2.0 * math.pi / d) ** 2)
 
 
@@ -117,7 +116,7 @@ def damping_coefficient_thesis(zeta: float, freq_hz: float) -> float:
 
     Kept to reproduce the thesis's c_tE = 0.08; see :func:`damping_coefficient` for the consistent form.
     """
-    return 2.0 * check_positive("zeta", zeta, allow_zero=True) * 2.0 * math.pi * check_positive("freq_hz", freq_hz)
+    return 2.0 * nonnegative("zeta", zeta) * 2.0 * math.pi * positive("freq_hz", freq_hz)
 
 
 def damping_coefficient(zeta: float, stiffness: float, freq_hz: float) -> float:
@@ -131,19 +130,16 @@ def damping_coefficient(zeta: float, stiffness: float, freq_hz: float) -> float:
     >>> round(damping_coefficient(0.01, 4000.0, 3.0), 4)    # 2 * 0.01 * 4000 / (2 pi 3) * sqrt(1 - 1e-4)
     4.2439
     """
-    z = check_positive("zeta", zeta, allow_zero=True)
+    z = nonnegative("zeta", zeta)
     if z >= 1:
         raise ValueError(f"zeta must be < 1 for an oscillating record, got {z}")
-    w_n = 2.0 * math.pi * check_positive("freq_hz", freq_hz) / math.sqrt(1.0 - z * z)
-    return 2.0 * z * check_positive("stiffness", stiffness) / w_n
+    w_n = 2.0 * math.pi * positive("freq_hz", freq_hz) / math.sqrt(1.0 - z * z)
+    return 2.0 * z * positive("stiffness", stiffness) / w_n
 
 
 def segment_damping(c_tE: float, n_segments: int, beta: float) -> float:
     """Segment damping c_E = beta n_s c_tE, Eq. (B.23), N m s/rad."""
-    if isinstance(n_segments, bool) or int(n_segments) != n_segments or n_segments < 1:
-        raise ValueError(f"n_segments must be an integer >= 1, got {n_segments!r}")
-    return check_positive("beta", beta, allow_zero=True) * int(n_segments) * check_positive("c_tE", c_tE,
-                                                                                              allow_zero=True)
+    return nonnegative("beta", beta) * count("n_segments", n_segments) * nonnegative("c_tE", c_tE)
 
 
 # --- signal analysis ------------------------------------------------------------------------------------------
@@ -162,7 +158,7 @@ def peaks(t, y, min_period_s: float = 0.05, prominence: float | None = None):
     """
     t, y = check_track(t, y)
     dt = float(np.median(np.diff(t)))
-    distance = max(1, int(check_positive("min_period_s", min_period_s) / dt))
+    distance = max(1, int(positive("min_period_s", min_period_s) / dt))
     if prominence is None:
         prominence = 0.02 * float(np.ptp(y))
     idx, _ = signal.find_peaks(y, distance=distance, prominence=prominence)
@@ -253,7 +249,7 @@ def fit_damped_sine(t, y, freq_guess_hz: float | None = None):
     """
     t, y = check_track(t, y)
     tt = t - t[0]
-    f0 = frequency_fft(t, y, resample=True) if freq_guess_hz is None else check_positive("freq_guess_hz", freq_guess_hz)
+    f0 = frequency_fft(t, y, resample=True) if freq_guess_hz is None else positive("freq_guess_hz", freq_guess_hz)
     y0 = float(np.mean(y[len(y) // 2:]))
     A0 = float(np.max(np.abs(y - y0)))
     w0 = 2 * math.pi * f0
@@ -293,8 +289,8 @@ def tune_beta(beam, n_segments: int, k_tE: float, c_tE: float, zeta_target: floa
     """
     from .lpm import LumpedBeam
 
-    z_t = check_positive("zeta_target", zeta_target)
-    c_tE = check_positive("c_tE", c_tE)
+    z_t = positive("zeta_target", zeta_target)
+    c_tE = positive("c_tE", c_tE)
 
     def zeta(beta):
         lb = LumpedBeam.from_identified(beam, n_segments, k_tE, c_tE, beta, tip_mass_kg=tip_mass_kg,
@@ -302,7 +298,7 @@ def tune_beta(beam, n_segments: int, k_tE: float, c_tE: float, zeta_target: floa
         f_d, z = lb.damped_modes()
         return float(z[0]) if z.size else 1.0
 
-    lo, hi = (check_positive("bracket[0]", bracket[0]), check_positive("bracket[1]", bracket[1]))
+    lo, hi = (positive("bracket[0]", bracket[0]), positive("bracket[1]", bracket[1]))
     if zeta(lo) > z_t:
         raise ValueError(f"zeta_target={z_t} is below the damping at beta={lo}; lower bracket[0]")
     while zeta(hi) < z_t:           # widen the bracket upwards until the first mode is damped enough

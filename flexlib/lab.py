@@ -132,13 +132,9 @@ class ArmParams:
 
 
 def _arm_payload(payload_kg) -> float:
-    try:
-        m = float(payload_kg)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"payload_kg must be a number >= 0, got {payload_kg!r}") from exc
-    if not np.isfinite(m) or m < 0:
-        raise ValueError(f"payload_kg must be finite and >= 0, got {payload_kg!r}")
-    return m
+    from .checks import nonnegative
+
+    return nonnegative("payload_kg", payload_kg)
 
 
 def three_link_arm(payload_kg: float = 2.0, hub_masses_kg=None) -> ArmParams:

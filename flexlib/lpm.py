@@ -29,7 +29,8 @@ import numpy as np
 from scipy import linalg
 from scipy.integrate import solve_ivp
 
-from .beam import G, Beam, check_positive
+from .beam import G, Beam
+from .checks import nonnegative, positive
 
 __all__ = ["LumpedBeam", "SimResult", "series_stiffness"]
 
@@ -46,8 +47,8 @@ def series_stiffness(k1: float, k2: float) -> float:
     >>> series_stiffness(4.0, 4.0)
     2.0
     """
-    k1 = check_positive("k1", k1)
-    k2 = check_positive("k2", k2)
+    k1 = positive("k1", k1)
+    k2 = positive("k2", k2)
     return k1 * k2 / (k1 + k2)
 
 
@@ -113,12 +114,12 @@ class LumpedBeam:
         self.n = int(n_segments)
         self.Ls = beam.length / self.n
         self.k = (2.0 * beam.EI / self.Ls if segment_stiffness is None
-                  else check_positive("segment_stiffness", segment_stiffness))
-        self.c = check_positive("segment_damping", segment_damping, allow_zero=True)
-        self.tip_mass_kg = check_positive("tip_mass_kg", tip_mass_kg, allow_zero=True)
-        self.tip_inertia = check_positive("tip_inertia", tip_inertia, allow_zero=True)
+                  else positive("segment_stiffness", segment_stiffness))
+        self.c = nonnegative("segment_damping", segment_damping)
+        self.tip_mass_kg = nonnegative("tip_mass_kg", tip_mass_kg)
+        self.tip_inertia = nonnegative("tip_inertia", tip_inertia)
         self.tip_load_at = tip_load_at
-        self.g = check_positive("g", g)
+        self.g = positive("g", g)
         self.m_seg = beam.mass / self.n
         self.I_seg = self.m_seg * self.Ls ** 2 / 12.0    # slender rigid segment about its centre of mass
         # joint stiffness/damping: wall joint k, c; interior joints the series pair k/2, c/2 (Eqs. (B.10), (B.11))
@@ -149,9 +150,9 @@ class LumpedBeam:
         n = int(n_segments) if not isinstance(n_segments, bool) and int(n_segments) == n_segments else n_segments
         if not isinstance(n, int) or n < 1:
             raise ValueError(f"n_segments must be an integer >= 1, got {n_segments!r}")
-        k_tE = check_positive("k_tE", k_tE)
-        c_tE = check_positive("c_tE", c_tE, allow_zero=True)
-        beta = check_positive("beta", beta, allow_zero=True)
+        k_tE = positive("k_tE", k_tE)
+        c_tE = nonnegative("c_tE", c_tE)
+        beta = nonnegative("beta", beta)
         return cls(beam, n, segment_stiffness=n * k_tE, segment_damping=beta * n * c_tE, **kwargs)
 
     def with_(self, **changes) -> "LumpedBeam":
@@ -185,7 +186,7 @@ class LumpedBeam:
         return A, b
 
     def _tip(self, tip_mass_kg):
-        return None if tip_mass_kg is None else check_positive("tip_mass_kg", tip_mass_kg, allow_zero=True)
+        return None if tip_mass_kg is None else nonnegative("tip_mass_kg", tip_mass_kg)
 
     def mass_matrix(self, q, tip_mass_kg: float | None = None) -> np.ndarray:
         """M(q) = sum_i m_i J_Ti^T J_Ti + J_Ri^T I_i J_Ri of Eq. (B.18), kg m^2."""
@@ -270,7 +271,7 @@ class LumpedBeam:
         >>> round(LumpedBeam(fl.lab.paper_b_beam(), 1).static_tip_deflection(0.0), 4)   # Table B.1: 0.0115
         0.0115
         """
-        m_t = check_positive("tip_mass_kg", tip_mass_kg, allow_zero=True)
+        m_t = nonnegative("tip_mass_kg", tip_mass_kg)
         q = self.static_equilibrium(m_t, self_weight=self_weight, linear=linear)
         y = self.Ls * (q.sum() if linear else np.sin(q).sum())
         return float(-y)
@@ -343,7 +344,7 @@ class LumpedBeam:
         if t_eval.ndim != 1 or t_eval.size < 2 or np.any(np.diff(t_eval) <= 0) or not np.all(np.isfinite(t_eval)):
             raise ValueError("t_eval must be a finite, strictly increasing 1-D array with at least 2 times")
         m_t = self.tip_mass_kg if tip_mass_kg is None else self._tip(tip_mass_kg)
-        damping_scale = check_positive("damping_scale", damping_scale, allow_zero=True)
+        damping_scale = nonnegative("damping_scale", damping_scale)
         n = self.n
         q0 = np.zeros(n) if q0 is None else np.asarray(q0, float)
         qd0 = np.zeros(n) if qd0 is None else np.asarray(qd0, float)
@@ -369,11 +370,11 @@ class LumpedBeam:
         simulated from the straight beam, as in the thesis; otherwise it starts at the loaded static
         equilibrium (the same state once settled, much cheaper). Times are in s.
         """
-        loaded = check_positive("loaded_tip_kg", loaded_tip_kg, allow_zero=True)
-        unloaded = check_positive("unloaded_tip_kg", unloaded_tip_kg, allow_zero=True)
-        t_end = check_positive("t_end", t_end)
-        t_drop = check_positive("t_drop", t_drop, allow_zero=True)
-        dt = check_positive("dt", dt)
+        loaded = nonnegative("loaded_tip_kg", loaded_tip_kg)
+        unloaded = nonnegative("unloaded_tip_kg", unloaded_tip_kg)
+        t_end = positive("t_end", t_end)
+        t_drop = nonnegative("t_drop", t_drop)
+        dt = positive("dt", dt)
         if t_drop >= t_end:
             raise ValueError(f"t_drop must be < t_end = {t_end} s, got {t_drop}")
         n = self.n

@@ -34,6 +34,10 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 from scipy.optimize import brentq
 
+from .checks import finite as _check_finite
+from .checks import nonnegative as _check_nonneg
+from .checks import positive as _check_positive
+
 __all__ = [
     "LinkModes",
     "characteristic",
@@ -56,36 +60,6 @@ CLAMPED_FREE_BETA_L = (1.8751040687, 4.6940911330, 7.8547574382, 10.9955407349, 
 
 
 # ----------------------------------------------------------------------------------------------- validation
-def _check_positive(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a positive number, got {value!r}") from exc
-    if not math.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-    return v
-
-
-def _check_nonneg(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a number >= 0, got {value!r}") from exc
-    if not math.isfinite(v) or v < 0.0:
-        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-    return v
-
-
-def _check_finite(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from exc
-    if not math.isfinite(v):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return v
-
-
 def _check_n_modes(n_modes) -> int:
     if isinstance(n_modes, bool) or not isinstance(n_modes, (int, np.integer)):
         raise ValueError(f"n_modes must be an integer >= 1, got {n_modes!r}")
