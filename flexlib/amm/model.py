@@ -63,6 +63,7 @@ class Energies:
         return self.kinetic + self.gravitational + self.elastic
 
     def as_dict(self) -> dict:
+        """The four energies (kinetic, gravitational, elastic, total) as a dict of arrays, J."""
         return {"kinetic": self.kinetic, "gravitational": self.gravitational, "elastic": self.elastic,
                 "total": self.total}
 

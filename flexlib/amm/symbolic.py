@@ -213,6 +213,7 @@ class StructuredArm:
 
     @property
     def N(self) -> int:
+        """Number of generalised coordinates N = n + n n_f (C.56)."""
         return len(self.q)
 
     def matrices(self):
@@ -570,6 +571,56 @@ def rk4_run(y0, dt, nsteps, tau_st, p, kdiag, ddiag, Y):
 '''
 
 
+_MCG_LOOP = '''
+def mcg_w(q, qd, p, M, c, g, V, J, Jd, G, mu, Jr, Ar, H, hd):
+    """:func:`mcg` with preallocated work arrays (J keeps its fixed zero pattern between calls)."""
+    kin(q, qd, p, V, J, Jd)
+    for k in range(N):
+        c[k] = 0.0
+        g[k] = 0.0
+        for l in range(N):
+            M[k, l] = 0.0
+    gx = p[N_PARAMS - 2]
+    gy = p[N_PARAMS - 1]
+    for gi in range(NG):
+        s0 = GROUPS[gi, 0]
+        s1 = GROUPS[gi, 1]
+        ng = GNC[gi]
+        for a in range(s0, s1):
+            for d in range(2):
+                hd[d] = 0.0
+                for l in range(N):
+                    H[d, l] = 0.0
+            for b in range(s0, s1):
+                Gab = G[a, b]
+                if Gab != 0.0:
+                    for d in range(2):
+                        hd[d] += Gab * Jd[b, d]
+                        for kk in range(NC[b]):
+                            k = COLS[b, kk]
+                            H[d, k] += Gab * J[b, d, k]
+            for kk in range(NC[a]):
+                k = COLS[a, kk]
+                jx = J[a, 0, k]
+                jy = J[a, 1, k]
+                c[k] += jx * hd[0] + jy * hd[1]
+                g[k] -= mu[a] * (jx * gx + jy * gy)
+                for ll in range(ng):
+                    l = GCOLS[gi, ll]
+                    if l >= k:   # upper triangle only; mirrored below
+                        M[k, l] += jx * H[0, l] + jy * H[1, l]
+    for r in range(NR):
+        for k in range(N):
+            ak = Ar[r, k]
+            if ak != 0.0:
+                for l in range(k, N):
+                    M[k, l] += Jr[r] * ak * Ar[r, l]
+    for k in range(N):
+        for l in range(k + 1, N):
+            M[l, k] = M[k, l]
+'''
+
+
 _MCG_TEMPLATE = '''
 def work_arrays(p):
     """Work arrays of :func:`mcg_w`; the Gram part depends on the parameters only and is filled here."""
@@ -640,6 +691,11 @@ def _cse_lines(exprs, assigns, prefix="x"):
     lines += [f"    {a} = {_print(e)}" for a, e in zip(assigns, red)]
     return lines
 
+
+
+#: Largest N for which the M/c/g assembly is emitted as straight-line code (fast, but LLVM compile time grows
+#: steeply with size); larger models use the loop form over the sparsity pattern.
+UNROLL_MAX_N = 12
 
 
 def _unrolled_mcg(sym, uq, uqd, up) -> list[str]:
@@ -800,7 +856,7 @@ def generate_source(sym: "StructuredArm") -> str:
         '    """Gram matrix of mass moments G, first moments mu, rotational inertias Jr and angle rows Ar."""',
         *up, *gram_lines,
         "",
-        *_unrolled_mcg(sym, uq, uqd, up),
+        *(_unrolled_mcg(sym, uq, uqd, up) if N <= UNROLL_MAX_N else [_MCG_LOOP]),
         "",
         _MCG_TEMPLATE,
         textwrap.dedent(_KERNEL_TEMPLATE).replace("{N}", str(N)),
