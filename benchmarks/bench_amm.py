@@ -90,12 +90,13 @@ def main(compiled_scaling: bool = False):
     # 3. 2 s with total-energy drift <= 1e-4
     print("\n3. 2 s with total-energy drift <= 1e-4                                          [target <= 100 ms]")
     print("   drift_T = max|E - E0| / max T (datum-free),  drift_E0 = max|E - E0| / E0 (U_g = 0 at the start height)")
-    for dt in (2.5e-4, 2e-4, 1e-4):
+    for dt in (2.5e-4, 2e-4, 1.25e-4, 1e-4):
         t_run = _best(lambda: model.simulate(2.0, y0, dt=dt, energies=False), 3)
         res = model.simulate(2.0, y0, dt=dt)
         E = res.energies["total"]
         print(f"   RK4 h = {dt * 1e3:5.3f} ms compiled : {t_run * 1e3:7.1f} ms   drift_T {res.energy_drift():.1e}   "
               f"drift_E0 {np.max(np.abs(E - E[0])) / abs(E[0]):.1e}")
+    model.simulate(0.01, y0, dt=1e-3, method="DOP853", rtol=1e-8, atol=1e-10)    # warm-up (compile)
     t_ref = time.perf_counter()
     ref = model.simulate(2.0, y0, dt=1e-3, method="DOP853", rtol=1e-8, atol=1e-10)
     t_ref = time.perf_counter() - t_ref
@@ -128,9 +129,16 @@ def main(compiled_scaling: bool = False):
     t0 = time.perf_counter()
     r6 = m6.simulate(0.05, y6, dt=1e-4, method="rk4")
     t_s6 = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    m6c = fl.amm.AssumedModesModel(arm6, 3, modes=m6.modes, structural_damping=False)
+    m6c.simulate(1e-3, y6, dt=1e-4, energies=False)
+    t_c6 = time.perf_counter() - t0
+    r6c = m6c.simulate(1.0, y6, dt=1e-4)
     print("\n5. 6 links x 3 modes (N = 24)")
     print(f"   cold derivation + code generation: {t_d6:.2f} s ({src6.count(chr(10))} lines)")
     print(f"   0.05 s RK4 (h = 0.1 ms) plain Python: {t_s6:.2f} s, energy drift_T {r6.energy_drift():.1e}")
+    print(f"   numba build (compile on first run, disk cache later): {t_c6:.1f} s; 1 s RK4 (h = 0.1 ms) compiled: "
+          f"{r6c.wall_s:.2f} s ({r6c.wall_s / 4e4 * 1e6:.1f} us per RHS), drift_T {r6c.energy_drift():.1e}")
 
     # 6. scaling grid
     print("\n6. scaling: n = 2..6, n_f = 1..3 (cold derivation, RHS cost)")

@@ -280,9 +280,11 @@ class AssumedModesModel:
 
     def rhs(self, t, y, tau=None) -> np.ndarray:
         """First-order form of (C.61): d/dt [q, q̇] = [q̇, q̈] (compiled kernel when numba is used)."""
-        y = np.asarray(y, dtype=float)
+        y = np.ascontiguousarray(y, dtype=float)   # one compiled specialisation for every caller (scipy passes views)
+        if y.shape != (2 * self.N,):
+            raise ValueError(f"y must have shape ({2 * self.N},), got {y.shape}")
         out = np.empty(2 * self.N)
-        tau = np.zeros(self.N) if tau is None else np.asarray(tau, dtype=float)
+        tau = np.zeros(self.N) if tau is None else np.ascontiguousarray(tau, dtype=float)
         Mw = np.empty((self.N, self.N))
         cw = np.empty(self.N)
         gw = np.empty(self.N)
