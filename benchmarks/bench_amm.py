@@ -61,7 +61,7 @@ def main(compiled_scaling: bool = False):
     model.simulate(0.01, y0, energies=False)
     print(f"  build + first compiled run: {time.perf_counter() - t0:.2f} s")
     N = model.N
-    fast = model._fast
+    fast = model._jit
     work = fast.work_arrays(model.params)
     out, Mw, cw, gw, tau, b = np.empty(2 * N), np.empty((N, N)), np.empty(N), np.empty(N), np.zeros(N), np.empty(N)
     plain = _plain_rhs(model)

@@ -258,6 +258,8 @@ def test_numba_backend_matches_python(arm):
     for a, b in zip(mp.mcg(q, qd), mn.mcg(q, qd)):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12)
     y0 = mp.initial_state(q_r=[0.2, 0.1], q_f=[0.01, 0.02])
+    np.testing.assert_allclose(mp.rhs(0.0, y0), mn.rhs(0.0, y0), rtol=1e-12, atol=1e-12)   # compiled kernel
+    assert mn._fast is not None and mp._fast is None
     r1 = mp.simulate(0.02, y0, dt=1e-3)
     r2 = mn.simulate(0.02, y0, dt=1e-3)
     np.testing.assert_allclose(r1.q, r2.q, rtol=1e-10, atol=1e-12)

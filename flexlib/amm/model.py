@@ -219,12 +219,21 @@ class AssumedModesModel:
             if structural_damping:
                 d[sl] = 2 * zeta * (np.sqrt(k[sl] * m_l) if damping == "modal" else np.sqrt(k[sl] / m_l))
         self.k_diag, self.d_diag = k, d
-        self._fast = jit_module(self._gen) if backend == "numba" else None
+        self._fast = None          # compiled kernels, built on first use (see _jit)
 
     # ------------------------------------------------------------------------------------------- evaluation
     @property
-    def _fn(self):
-        return self._fast if self._fast is not None else self._gen
+    def _jit(self):
+        """Compiled kernels (numba backend), compiled or loaded from the disk cache on first use; else None."""
+        if self.backend == "numba" and self._fast is None:
+            self._fast = jit_module(self._gen)
+        return self._fast
+
+    def _fn_for(self, n_calls: int):
+        """Single evaluations run the generated Python code (no compile wait); loops use the compiled kernels."""
+        if n_calls > 20 and self._jit is not None:
+            return self._jit
+        return self._gen
 
     def _state(self, q, qd=None):
         q = np.asarray(q, dtype=float)
@@ -247,7 +256,7 @@ class AssumedModesModel:
         M = np.empty((self.N, self.N))
         c = np.empty(self.N)
         g = np.empty(self.N)
-        self._fn.mcg(q, qd, self.params, M, c, g)
+        self._gen.mcg(q, qd, self.params, M, c, g)
         return M, c, g
 
     def mass_matrix(self, q) -> np.ndarray:
@@ -288,7 +297,7 @@ class AssumedModesModel:
         Mw = np.empty((self.N, self.N))
         cw = np.empty(self.N)
         gw = np.empty(self.N)
-        self._fn.rhs(y, tau, self.params, self.k_diag, self.d_diag, out, Mw, cw, gw)
+        self._fn_for(10**6).rhs(y, tau, self.params, self.k_diag, self.d_diag, out, Mw, cw, gw)
         return out
 
     def tip_deflections(self, q) -> np.ndarray:
@@ -305,8 +314,9 @@ class AssumedModesModel:
         flat = q.reshape(-1, self.N)
         out = np.empty((flat.shape[0], 2 * self.n_links))
         tmp = np.empty(2 * self.n_links)
+        fn = self._fn_for(flat.shape[0])
         for k, qk in enumerate(flat):
-            self._fn.tips(qk, self.params, tmp)
+            fn.tips(qk, self.params, tmp)
             out[k] = tmp
         return out.reshape(q.shape[:-1] + (self.n_links, 2))
 
@@ -330,10 +340,11 @@ class AssumedModesModel:
         c = np.empty(self.N)
         g = np.empty(self.N)
         zero = np.zeros(self.N)
+        fn = self._fn_for(K)
         for k in range(K):
-            self._fn.mcg(Q[k], zero, self.params, M, c, g)
+            fn.mcg(Q[k], zero, self.params, M, c, g)
             T[k] = 0.5 * QD[k] @ M @ QD[k]
-            U[k] = self._fn.ug(Q[k], self.params)
+            U[k] = fn.ug(Q[k], self.params)
         Ue = 0.5 * np.sum(self.k_diag * Q**2, axis=1)
         if single:
             return Energies(T[0], U[0], Ue[0])
@@ -408,7 +419,7 @@ class AssumedModesModel:
                     tau_st[s_, 0] = tau_at(t_s + eps)
                     tau_st[s_, 1] = tau_at(t_s + dt / 2)
                     tau_st[s_, 2] = tau_at(t_s + dt - eps)
-            if self._fast is not None:
+            if self._jit is not None:
                 Y = np.empty((nsteps + 1, 2 * N))
                 try:
                     self._fast.rk4_run(y0, dt, nsteps, tau_st, self.params, self.k_diag, self.d_diag, Y)
