@@ -15,16 +15,8 @@ from dataclasses import replace
 import numpy as np
 
 import flexlib as fl
+from _timing import best_of
 from flexlib.amm import symbolic
-
-
-def _best(fn, repeat=5):
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def arm_n(n_links: int):
@@ -69,11 +61,11 @@ def main(compiled_scaling: bool = False):
 
     # 1. one RHS evaluation of (C.61)
     n_call = 20000
-    t_call = _best(lambda: [fast.rhs_w(y0, tau, model.params, model.k_diag, model.d_diag, out, Mw, cw, gw, *work, b)
+    t_call = best_of(lambda: [fast.rhs_w(y0, tau, model.params, model.k_diag, model.d_diag, out, Mw, cw, gw, *work, b)
                             for _ in range(n_call)], 3) / n_call
-    t_plain = _best(lambda: [plain(0, y0) for _ in range(500)], 3) / 500
+    t_plain = best_of(lambda: [plain(0, y0) for _ in range(500)], 3) / 500
     r = model.simulate(2.0, y0, dt=1e-3, energies=False)
-    t_rk4 = _best(lambda: model.simulate(2.0, y0, dt=1e-3, energies=False), 5)
+    t_rk4 = best_of(lambda: model.simulate(2.0, y0, dt=1e-3, energies=False), 5)
     t_in_loop = t_rk4 / (4 * 2000)
     print("\n1. one RHS evaluation of (C.61) (M, c, g, Cholesky solve), 3 links x 2 modes   [target <= 5 us]")
     print(f"   compiled, inside the RK4 loop : {t_in_loop * 1e6:7.2f} us")
@@ -81,7 +73,7 @@ def main(compiled_scaling: bool = False):
     print(f"   plain numpy baseline          : {t_plain * 1e6:7.1f} us   (ratio {t_plain / t_in_loop:.0f}x)")
 
     # 2. 2 s free vibration with RK4 at 1 ms
-    t_plain_run = _best(lambda: fl.simulate.rk4(plain, y0, 0.1, 1e-3), 1) * 20
+    t_plain_run = best_of(lambda: fl.simulate.rk4(plain, y0, 0.1, 1e-3), 1) * 20
     print("\n2. 2 s free vibration, RK4 at 1 ms (2000 steps)                               [target <= 20 ms]")
     print(f"   compiled loop                 : {t_rk4 * 1e3:7.1f} ms")
     print(f"   plain numpy baseline          : {t_plain_run * 1e3:7.0f} ms  (0.1 s run x 20; ratio "
@@ -91,7 +83,7 @@ def main(compiled_scaling: bool = False):
     print("\n3. 2 s with total-energy drift <= 1e-4                                          [target <= 100 ms]")
     print("   drift_T = max|E - E0| / max T (datum-free),  drift_E0 = max|E - E0| / E0 (U_g = 0 at the start height)")
     for dt in (2.5e-4, 2e-4, 1.25e-4, 1e-4):
-        t_run = _best(lambda: model.simulate(2.0, y0, dt=dt, energies=False), 3)
+        t_run = best_of(lambda: model.simulate(2.0, y0, dt=dt, energies=False), 3)
         res = model.simulate(2.0, y0, dt=dt)
         E = res.energies["total"]
         print(f"   RK4 h = {dt * 1e3:5.3f} ms compiled : {t_run * 1e3:7.1f} ms   drift_T {res.energy_drift():.1e}   "
@@ -105,7 +97,7 @@ def main(compiled_scaling: bool = False):
     print(f"   (thesis RK4 1 ms for comparison: drift_T {model.simulate(2.0, y0).energy_drift():.1e})")
 
     # 4. symbolic derivation and cache
-    t_cold = _best(lambda: symbolic.generate_source(symbolic.derive(3, 2)), 2)
+    t_cold = best_of(lambda: symbolic.generate_source(symbolic.derive(3, 2)), 2)
     code = ("import time; t = time.perf_counter(); from flexlib.amm import symbolic; "
             "m = symbolic.load_generated(3, 2); print(time.perf_counter() - t)")
     t_load = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
@@ -156,7 +148,7 @@ def main(compiled_scaling: bool = False):
             mdl = fl.amm.AssumedModesModel(armn, nf, backend="python")
             yy = np.zeros(2 * mdl.N)
             f = _plain_rhs(mdl)
-            t_pl = _best(lambda: f(0, yy), 20)
+            t_pl = best_of(lambda: f(0, yy), 20)
             row = [n, nf, mdl.N, t1 - t0, t2 - t1, src.count("\n"), t_pl]
             extra = ""
             if compiled_scaling:
