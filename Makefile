@@ -19,7 +19,7 @@ $(STAMP): environment.txt pyproject.toml tools/setup.sh
 
 figures: $(STAMP)
 	$(PY) tools/run_notebooks.py $(NOTEBOOKS)
-	$(PY) -m flexlib.scorecard
+	$(PY) tools/aggregate_scorecard.py
 
 test: $(STAMP)
 	FLEXLIB_FAST=1 FLEXLIB_FIGURES_DIR=$(CURDIR)/build/test-figures MPLBACKEND=Agg \

@@ -19,7 +19,7 @@ import re
 from dataclasses import dataclass, asdict, field
 from pathlib import Path
 
-from .config import figures_dir, repo_root
+from .config import figures_dir
 
 __all__ = ["Row", "Scorecard", "default_tolerance", "aggregate", "STATUSES", "ScorecardError"]
 
@@ -271,7 +271,3 @@ def _update_block(readme: Path, name: str, content: str) -> None:
         head, rest = text.split(start, 1)
         _, tail = rest.split(end, 1)
         readme.write_text(f"{head}{start}\n{content}\n{end}{tail}")
-
-
-if __name__ == "__main__":  # python -m flexlib.scorecard : aggregate after make figures
-    print(aggregate(readme=repo_root() / "README.md"))
