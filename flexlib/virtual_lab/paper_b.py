@@ -619,8 +619,7 @@ def _write_drop(root: Path, rec: _Recorder, seed: int, name: str, body: TipBody,
         "tip_body_kg": body.mass_kg, "dropped_kg": truth.drop_load_kg, "drop_time_s": t_drop,
         "incomplete_frames": sorted(incomplete),
         "tracking": {"n_frames": trk.n_frames, "n_used": trk.n_used, "n_skipped": trk.n_skipped,
-                     "skipped": trk.skipped, "rms_reprojection_px_median": float(np.median(trk.rms_px)),
-                     "seconds": trk.seconds},
+                     "skipped": trk.skipped, "rms_reprojection_px_median": float(np.median(trk.rms_px))},
         "damping_reasoning": ("Truth damping C = beta_R K (structural, stiffness-proportional), beta_R tuned to "
                               "zeta_1 = 0.002 with the 2.5 kg body + camera: the value c_tE = 0.08 implies via "
                               "Eq. (B.22) as printed (zeta = c_tE/(2 omega_d)) and the same order as the thesis's "
