@@ -88,6 +88,13 @@ def main(compiled_scaling: bool = False):
         E = res.energies["total"]
         print(f"   RK4 h = {dt * 1e3:5.3f} ms compiled : {t_run * 1e3:7.1f} ms   drift_T {res.energy_drift():.1e}   "
               f"drift_E0 {np.max(np.abs(E - E[0])) / abs(E[0]):.1e}")
+    model.simulate(0.01, y0, dt=5e-4, method="rk8", energies=False)              # warm-up (compile)
+    for dt in (6.25e-4, 5e-4, 4e-4):
+        t_run = best_of(lambda: model.simulate(2.0, y0, dt=dt, method="rk8", energies=False), 3)
+        res = model.simulate(2.0, y0, dt=dt, method="rk8")
+        E = res.energies["total"]
+        print(f"   RK8 (DOP853 tableau, fixed) h = {dt * 1e3:5.3f} ms : {t_run * 1e3:7.1f} ms   "
+              f"drift_T {res.energy_drift():.1e}   drift_E0 {np.max(np.abs(E - E[0])) / abs(E[0]):.1e}")
     model.simulate(0.01, y0, dt=1e-3, method="DOP853", rtol=1e-8, atol=1e-10)    # warm-up (compile)
     t_ref = time.perf_counter()
     ref = model.simulate(2.0, y0, dt=1e-3, method="DOP853", rtol=1e-8, atol=1e-10)

@@ -144,6 +144,53 @@ def rk4(f: Callable[[float, np.ndarray], np.ndarray], y0, t_end: float, dt: floa
     return t, Y
 
 
+def dop853_tableau() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Butcher tableau ``(A, b, c)`` of the 12-stage, 8th-order Dormand-Prince method (scipy's DOP853 coefficients).
+
+    Used at a fixed step (:func:`rk_fixed`, ``AssumedModesModel.simulate(method="rk8")``): for the lab arm it
+    conserves energy ~100x better than RK4 at a quarter of the RHS evaluations (see ``benchmarks/bench_amm.py``).
+
+    Examples
+    --------
+    >>> A, b, c = dop853_tableau()
+    >>> A.shape, round(float(b.sum()), 12), bool(np.allclose(A.sum(axis=1), c))
+    ((12, 12), 1.0, True)
+    """
+    from scipy.integrate._ivp import dop853_coefficients as dc
+
+    n = dc.N_STAGES
+    return np.array(dc.A[:n, :n], dtype=float), np.array(dc.B, dtype=float), np.array(dc.C[:n], dtype=float)
+
+
+def rk_fixed(f: Callable[[float, np.ndarray], np.ndarray], y0, t_end: float, dt: float,
+             tableau: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Fixed-step explicit Runge-Kutta with any Butcher tableau (default: 8th-order DOP853, :func:`dop853_tableau`).
+
+    Examples
+    --------
+    >>> t, Y = rk_fixed(lambda t, y: -y, [1.0], 1.0, 0.25)
+    >>> bool(abs(Y[-1, 0] - np.exp(-1.0)) < 1e-9)
+    True
+    """
+    A, b, c = dop853_tableau() if tableau is None else tableau
+    y = np.array(y0, dtype=float)
+    if not np.all(np.isfinite(y)):
+        raise ValueError("y0 contains NaN or inf")
+    n = check_step(dt, t_end)
+    t = np.arange(n + 1) * dt
+    Y = np.empty((n + 1, y.size))
+    Y[0] = y
+    K = np.empty((len(b), y.size))
+    for k in range(n):
+        for i in range(len(b)):
+            K[i] = f(t[k] + c[i] * dt, y + dt * (A[i, :i] @ K[:i]))
+        y = y + dt * (b @ K)
+        Y[k + 1] = y
+    if not np.all(np.isfinite(Y[-1])):
+        raise FloatingPointError(f"Runge-Kutta diverged (non-finite state) with dt={dt}; use a smaller step")
+    return t, Y
+
+
 def reference(f: Callable[[float, np.ndarray], np.ndarray], y0, t_eval, method: str = "DOP853",
               rtol: float = 1e-10, atol: float = 1e-12, max_step: float = np.inf):
     """Accurate adaptive integration with ``scipy.integrate.solve_ivp`` (reference for the fixed-step RK4).

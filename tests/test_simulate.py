@@ -35,6 +35,30 @@ def test_rk4_order_on_assumed_modes_model():
     assert np.all((orders > 3.5) & (orders < 4.5)), (errs, orders)
 
 
+def test_rk_fixed_dop853_is_eighth_order_on_oscillator():
+    exact = np.cos(3.0 * 1.0)
+    errs = []
+    for dt in (0.5, 0.25, 0.125):       # larger steps: smaller ones hit round-off
+        _, Y = sim.rk_fixed(_osc, [1.0, 0.0], 1.0, dt)
+        errs.append(abs(Y[-1, 0] - exact))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all((orders > 7.5) & (orders < 9.2)), orders
+
+
+def test_rk8_on_assumed_modes_model_compiled_equals_python_and_conserves_energy():
+    """method="rk8": the compiled loop and the Python loop agree, and energy is kept far better than by RK4."""
+    arm = fl.lab.three_link_arm()
+    mp = fl.amm.AssumedModesModel(arm, 2, backend="python", structural_damping=False)
+    y0 = mp.initial_state(q_f=[0, 0, 0, 0, 0.1, 0.002])
+    r8 = mp.simulate(0.05, y0, dt=5e-4, method="rk8")
+    r4 = mp.simulate(0.05, y0, dt=5e-4, method="rk4")
+    assert r8.info["nfev"] == 12 * 100
+    assert r8.energy_drift() < 1e-3 * r4.energy_drift()
+    mc = fl.amm.AssumedModesModel(arm, 2, modes=mp.modes, structural_damping=False)
+    rc = mc.simulate(0.01, y0, dt=5e-4, method="rk8", energies=False)
+    np.testing.assert_allclose(rc.q, r8.q[:21], rtol=0, atol=1e-11)
+
+
 def test_reference_accuracy_and_nfev():
     t = np.linspace(0, 2.0, 11)
     tt, Y, nfev = sim.reference(_osc, [1.0, 0.0], t)

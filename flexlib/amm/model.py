@@ -18,7 +18,7 @@ from .. import simulate as _sim
 __all__ = ["AssumedModesModel", "Energies", "pack_params", "jit_module"]
 
 _JIT_CACHE: dict = {}
-_JIT_ORDER = ("kin", "pos", "gram", "work_arrays", "mcg_w", "mcg", "ug", "tips", "rhs_w", "rhs", "rk4_run")
+_JIT_ORDER = ("kin", "pos", "gram", "work_arrays", "mcg_w", "mcg", "ug", "tips", "rhs_w", "rhs", "rk4_run", "rk_run")
 
 
 def jit_module(mod):
@@ -377,8 +377,9 @@ class AssumedModesModel:
             Initial state, see :meth:`initial_state`.
         dt : float
             Fixed step (``method="rk4"``, thesis: 1 ms) or output interval (adaptive methods), s.
-        method : {"rk4", "DOP853", "Radau", "RK45", "LSODA"}
-            ``"rk4"``: the thesis's fixed-step RK4 (compiled loop with numba); otherwise scipy's adaptive
+        method : {"rk4", "rk8", "DOP853", "Radau", "RK45", "LSODA"}
+            ``"rk4"``: the thesis's fixed-step RK4 (compiled loop with numba); ``"rk8"``: fixed-step 8th-order
+            Dormand-Prince (compiled; energy drift ~1e-5 at 0.5 ms for the lab arm); otherwise scipy's adaptive
             ``solve_ivp`` at ``rtol``/``atol``.
         torque : callable, optional
             ``torque(t) -> τ`` (N,) generalised forces (joint torques in the first n entries), N m.
@@ -445,6 +446,34 @@ class AssumedModesModel:
             if not np.all(np.isfinite(Y[-1])):
                 raise FloatingPointError(f"RK4 diverged with dt={dt} s; use a smaller step")
             info["nfev"] = 4 * nsteps
+        elif method == "rk8":
+            # fixed-step 8th-order Dormand-Prince (DOP853 tableau): the energy-accurate fast option
+            A, bw, cs = _sim.dop853_tableau()
+            eps = 1e-9 * dt
+            tau_st = np.zeros((nsteps, len(bw), N))
+            if torque is not None:
+                for s_ in range(nsteps):
+                    for i, ci in enumerate(cs):
+                        tau_st[s_, i] = tau_at(s_ * dt + min(max(ci * dt, eps), dt - eps))
+            t = np.arange(nsteps + 1) * dt
+            if self._jit is not None:
+                Y = np.empty((nsteps + 1, 2 * N))
+                try:
+                    self._fast.rk_run(y0, dt, nsteps, A, bw, tau_st, self.params, self.k_diag, self.d_diag, Y)
+                except ValueError as exc:
+                    raise FloatingPointError(f"RK8 diverged with dt={dt} s ({exc}); use a smaller step") from exc
+            else:
+                step = {"k": 0}
+
+                def f8(tt, y):  # stage inputs as in the compiled loop
+                    k_, i_ = divmod(step["k"], len(bw))
+                    step["k"] += 1
+                    return self.rhs(tt, y, tau_st[k_, i_])
+
+                t, Y = _sim.rk_fixed(f8, y0, t_end, dt, (A, bw, cs))
+            if not np.all(np.isfinite(Y[-1])):
+                raise FloatingPointError(f"RK8 diverged with dt={dt} s; use a smaller step")
+            info["nfev"] = len(bw) * nsteps
         else:
             t_eval = np.arange(nsteps + 1) * dt
             prog = _sim.Progress(t_end, label=method) if progress else None

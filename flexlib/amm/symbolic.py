@@ -568,6 +568,42 @@ def rk4_run(y0, dt, nsteps, tau_st, p, kdiag, ddiag, Y):
         for i in range(n2):
             y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             Y[s + 1, i] = y[i]
+
+
+def rk_run(y0, dt, nsteps, A, bw, tau_st, p, kdiag, ddiag, Y):
+    """Fixed-step explicit Runge-Kutta with Butcher tableau (A, bw), e.g. the 8th-order DOP853 one.
+
+    tau_st[k, i] is the input at stage i of step k; Y[k] receives the state at t = k dt.
+    """
+    N = {N}
+    n2 = 2 * N
+    ns = bw.shape[0]
+    Mw = np.empty((N, N))
+    cw = np.empty(N)
+    gw = np.empty(N)
+    K = np.empty((ns, n2))
+    tmp = np.empty(n2)
+    V, J, Jd, G, mu, Jr, Ar, H, hd = work_arrays(p)
+    b = np.empty(N)
+    y = y0.copy()
+    for i in range(n2):
+        Y[0, i] = y[i]
+    for s in range(nsteps):
+        for st in range(ns):
+            for i in range(n2):
+                acc = y[i]
+                for l in range(st):
+                    a = A[st, l]
+                    if a != 0.0:
+                        acc += dt * a * K[l, i]
+                tmp[i] = acc
+            rhs_w(tmp, tau_st[s, st], p, kdiag, ddiag, K[st], Mw, cw, gw, V, J, Jd, G, mu, Jr, Ar, H, hd, b)
+        for i in range(n2):
+            acc = 0.0
+            for st in range(ns):
+                acc += bw[st] * K[st, i]
+            y[i] += dt * acc
+            Y[s + 1, i] = y[i]
 '''
 
 
