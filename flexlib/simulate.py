@@ -122,26 +122,12 @@ def rk4(f: Callable[[float, np.ndarray], np.ndarray], y0, t_end: float, dt: floa
     >>> bool(abs(Y[-1, 0] - np.exp(-1.0)) < 1e-6)
     True
     """
-    y = np.array(y0, dtype=float)
-    if not np.all(np.isfinite(y)):
-        raise ValueError("y0 contains NaN or inf")
-    n = check_step(dt, t_end)
-    t = np.arange(n + 1) * dt
-    Y = np.empty((n + 1, y.size))
-    Y[0] = y
-    for k in range(n):
-        tk = t[k]
-        k1 = f(tk, y)
-        k2 = f(tk + dt / 2, y + dt / 2 * k1)
-        k3 = f(tk + dt / 2, y + dt / 2 * k2)
-        k4 = f(tk + dt, y + dt * k3)
-        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        Y[k + 1] = y
-        if progress is not None:
-            progress(t[k + 1])
-    if not np.all(np.isfinite(Y[-1])):
-        raise FloatingPointError(f"RK4 diverged (non-finite state) with dt={dt}; use a smaller step")
-    return t, Y
+    return rk_fixed(f, y0, t_end, dt, RK4_TABLEAU, progress=progress, name="RK4")
+
+
+#: Butcher tableau (A, b, c) of the classical fourth-order Runge-Kutta method.
+RK4_TABLEAU = (np.array([[0.0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1.0, 0]]),
+               np.array([1.0, 2.0, 2.0, 1.0]) / 6.0, np.array([0.0, 0.5, 0.5, 1.0]))
 
 
 def dop853_tableau() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -163,8 +149,12 @@ def dop853_tableau() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def rk_fixed(f: Callable[[float, np.ndarray], np.ndarray], y0, t_end: float, dt: float,
-             tableau: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+             tableau: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+             progress: Callable[[float], None] | None = None, name: str = "Runge-Kutta") -> tuple[np.ndarray, np.ndarray]:
     """Fixed-step explicit Runge-Kutta with any Butcher tableau (default: 8th-order DOP853, :func:`dop853_tableau`).
+
+    ``progress`` (optional) is called with the current time after every step; ``name`` labels the error raised
+    when the state becomes non-finite.
 
     Examples
     --------
@@ -186,8 +176,10 @@ def rk_fixed(f: Callable[[float, np.ndarray], np.ndarray], y0, t_end: float, dt:
             K[i] = f(t[k] + c[i] * dt, y + dt * (A[i, :i] @ K[:i]))
         y = y + dt * (b @ K)
         Y[k + 1] = y
+        if progress is not None:
+            progress(t[k + 1])
     if not np.all(np.isfinite(Y[-1])):
-        raise FloatingPointError(f"Runge-Kutta diverged (non-finite state) with dt={dt}; use a smaller step")
+        raise FloatingPointError(f"{name} diverged (non-finite state) with dt={dt}; use a smaller step")
     return t, Y
 
 

@@ -364,6 +364,17 @@ class AssumedModesModel:
             raise ValueError("initial state contains NaN or inf")
         return y
 
+    def _staged_rhs(self, tau_st, stage_input):
+        """RHS for :func:`flexlib.simulate.rk_fixed` that applies ``tau_st[step, stage_input[stage]]`` per stage."""
+        n_stages, count = len(stage_input), [0]
+
+        def f(t, y):
+            step, stage = divmod(count[0], n_stages)
+            count[0] += 1
+            return self.rhs(t, y, tau_st[step, stage_input[stage]])
+
+        return f
+
     def simulate(self, t_end: float, y0, dt: float = 1e-3, method: str = "rk4",
                  torque: Callable[[float], np.ndarray] | None = None, rtol: float = 1e-10, atol: float = 1e-12,
                  max_step: float = np.inf, energies: bool = True, progress: bool = False) -> _sim.SimResult:
@@ -430,19 +441,8 @@ class AssumedModesModel:
             else:
                 # the same stage-wise inputs as the compiled loop (plain-Python RK4, Section C.4.3)
                 prog = _sim.Progress(t_end) if progress else None
-                t = np.arange(nsteps + 1) * dt
-                Y = np.empty((nsteps + 1, 2 * N))
-                y = y0.copy()
-                Y[0] = y
-                for s_ in range(nsteps):
-                    k1 = self.rhs(t[s_], y, tau_st[s_, 0])
-                    k2 = self.rhs(t[s_] + dt / 2, y + dt / 2 * k1, tau_st[s_, 1])
-                    k3 = self.rhs(t[s_] + dt / 2, y + dt / 2 * k2, tau_st[s_, 1])
-                    k4 = self.rhs(t[s_] + dt, y + dt * k3, tau_st[s_, 2])
-                    y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-                    Y[s_ + 1] = y
-                    if prog is not None:
-                        prog(t[s_ + 1])
+                t, Y = _sim.rk_fixed(self._staged_rhs(tau_st, (0, 1, 1, 2)), y0, t_end, dt, _sim.RK4_TABLEAU,
+                                     progress=prog, name="RK4")
             if not np.all(np.isfinite(Y[-1])):
                 raise FloatingPointError(f"RK4 diverged with dt={dt} s; use a smaller step")
             info["nfev"] = 4 * nsteps
@@ -463,14 +463,8 @@ class AssumedModesModel:
                 except ValueError as exc:
                     raise FloatingPointError(f"RK8 diverged with dt={dt} s ({exc}); use a smaller step") from exc
             else:
-                step = {"k": 0}
-
-                def f8(tt, y):  # stage inputs as in the compiled loop
-                    k_, i_ = divmod(step["k"], len(bw))
-                    step["k"] += 1
-                    return self.rhs(tt, y, tau_st[k_, i_])
-
-                t, Y = _sim.rk_fixed(f8, y0, t_end, dt, (A, bw, cs))
+                t, Y = _sim.rk_fixed(self._staged_rhs(tau_st, range(len(bw))), y0, t_end, dt, (A, bw, cs),
+                                     name="RK8")
             if not np.all(np.isfinite(Y[-1])):
                 raise FloatingPointError(f"RK8 diverged with dt={dt} s; use a smaller step")
             info["nfev"] = len(bw) * nsteps
