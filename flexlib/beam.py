@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from .checks import nonnegative, positive
+from .checks import count, nonnegative, positive
 from .lab import GRAVITY
 
 __all__ = ["HollowRect", "Beam", "G", "clamped_free_lambdas"]
@@ -244,11 +244,10 @@ def clamped_free_lambdas(n: int, mass_ratio: float = 0.0, inertia_ratio: float =
     >>> round(float(clamped_free_lambdas(1, 1.0)[0]), 4)      # tip mass = beam mass
     1.2479
     """
-    if int(n) != n or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    n = count("n", n)
     mu = nonnegative("mass_ratio", mass_ratio)
     j = nonnegative("inertia_ratio", inertia_ratio)
-    roots, lo, step = [], 1e-3, 0.01
+    roots, lo, step = [], 1e-3, 2e-3     # fine scan: roots of a heavy tip body crowd together
     f_lo = _char_det(lo, mu, j)
     while len(roots) < n:
         hi = lo + step

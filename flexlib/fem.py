@@ -20,7 +20,6 @@ from functools import cached_property
 
 import numpy as np
 import scipy.linalg
-import scipy.optimize
 
 from .checks import nonnegative as _check_nonnegative
 from .checks import positive as _check_positive
@@ -467,9 +466,9 @@ class Cantilever:
 
 
 def clamped_free_beta_l(n: int) -> np.ndarray:
-    """First ``n`` roots of the clamped-free frequency equation ``1 + cos(bL) cosh(bL) = 0``.
+    """First ``n`` roots beta_n L = 1.8751, 4.6941, 7.8548, ... of ``1 + cos(bL) cosh(bL) = 0`` (no tip body).
 
-    These are the beta_n L = 1.8751, 4.6941, 7.8548, ... of the clamped-free modes (Paper C, mode shapes).
+    The analytic reference lives in :func:`flexlib.beam.clamped_free_lambdas`; this is a shorthand for it.
     """
     return tip_mass_beta_l(n, 0.0)
 
@@ -477,48 +476,15 @@ def clamped_free_beta_l(n: int) -> np.ndarray:
 def tip_mass_beta_l(n: int, mass_ratio: float, inertia_ratio: float = 0.0) -> np.ndarray:
     """Roots beta L of the clamped beam with a tip body (point mass and rotary inertia).
 
-    The frequency determinant of ``EI w'''' + rho_A w_tt = 0`` with ``w(0) = w'(0) = 0`` and the tip
-    conditions ``EI w''(L) = -J w_tt'(L)``, ``EI w'''(L) = M w_tt(L)``, written with
-    ``mu = M / (rho_A L)``, ``j = J / (rho_A L^3)`` and ``b = beta L``::
+    With ``mu = M / (rho_A L)``, ``j = J / (rho_A L^3)`` and ``b = beta L`` the frequency equation is::
 
         1 + cos b cosh b + mu b (cos b sinh b - sin b cosh b)
           - j b^3 (cosh b sin b + sinh b cos b) + mu j b^4 (1 - cos b cosh b) = 0
 
-    Parameters
-    ----------
-    n : int
-        Number of roots (>= 1).
-    mass_ratio : float
-        ``M / (rho_A L)`` (>= 0).
-    inertia_ratio : float
-        ``J / (rho_A L^3)`` (>= 0).
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        ``omega_k = b_k^2 sqrt(EI / (rho_A L^4))``.
+    solved by :func:`flexlib.beam.clamped_free_lambdas` (one implementation; the FE model is checked against it).
+    ``omega_k = b_k^2 sqrt(EI / (rho_A L^4))``.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
-    mu = _check_nonnegative("mass_ratio", mass_ratio)
-    j = _check_nonnegative("inertia_ratio", inertia_ratio)
+    from .beam import clamped_free_lambdas
 
-    def f(b: float) -> float:
-        # divided by cosh b to keep it O(1) for large b
-        c, s = math.cos(b), math.sin(b)
-        ch = 1.0 / math.cosh(b)
-        th = math.tanh(b)
-        return (ch + c + mu * b * (c * th - s) - j * b**3 * (s + th * c) + mu * j * b**4 * (ch - c))
-
-    roots: list[float] = []
-    grid = np.linspace(1e-6, 4.0 * (n + 2), 40000 * (n + 2) // 4)
-    vals = np.array([f(b) for b in grid])
-    for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]):
-        if fa == 0.0 or fa * fb < 0.0:
-            roots.append(scipy.optimize.brentq(f, a, b, xtol=1e-14))
-            if len(roots) == n:
-                break
-    if len(roots) < n:
-        raise RuntimeError(f"found only {len(roots)} of {n} roots")
-    return np.array(roots)
+    return clamped_free_lambdas(n, mass_ratio, inertia_ratio)
 
