@@ -121,3 +121,102 @@ def test_calibrate_multi_refuses_mismatched_lists(yaw0):
     image, scan, intr, target, spec, _ = yaw0
     with pytest.raises(fu.FusionError, match="equal length"):
         fu.calibrate_multi([image], [scan, scan], intr, target)
+
+
+# ------------------------------------------------------------------------------------------ estimator internals
+@pytest.fixture(scope="module")
+def obs_yaw0(yaw0):
+    import importlib
+
+    cm = importlib.import_module("flexlib.fusion.calibrate")
+    image, scan, intr, target, spec, c = yaw0
+    return cm._observe(image, fu.as_scan(scan, spec), intr, target, spec, 0), intr, target, c
+
+
+def test_plane_square_root_rows_carry_the_per_return_sum_of_squares(obs_yaw0):
+    o = obs_yaw0[0]
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        n = rng.normal(size=3)
+        n /= np.linalg.norm(n)
+        p0 = rng.normal(size=3)
+        v = np.r_[n, -p0 @ n]
+        per_return = np.sum(((o.board_pts - p0) @ n) ** 2)
+        assert np.sum((o.plane_R @ v) ** 2) == pytest.approx(per_return, rel=1e-9)
+
+
+def test_batched_sparse_jacobian_matches_plain_finite_differences(obs_yaw0):
+    from flexlib.fusion import joint as J
+
+    o, intr, target, c = obs_yaw0
+    T0 = fu.compose(o.image.T_cam_target, o.T_lidar_target0)
+    pb = J._Problem([o, o], target, intr, T0, [o.T_lidar_target0, o.T_lidar_target0])
+    x = np.random.default_rng(1).normal(0, 1e-3, pb.n)
+    Jb = pb.jacobian(x).toarray()
+    h = 1e-6
+    Jf = np.column_stack([(pb.residuals(x + h * e) - pb.residuals(x - h * e)) / (2 * h) for e in np.eye(pb.n)])
+    assert Jb.shape == Jf.shape
+    np.testing.assert_allclose(Jb, Jf, rtol=1e-5, atol=1e-5 * np.abs(Jf).max())
+    m0 = sum(pb.sizes[0])
+    assert np.all(Jb[:m0, 12:] == 0) and np.all(Jb[m0:, 6:12] == 0)        # each pose moves only its own rows
+
+
+def test_leave_one_out_refit_equals_a_full_refit():
+    from flexlib.fusion import joint as J
+    import importlib
+
+    cm = importlib.import_module("flexlib.fusion.calibrate")
+    scenes = [study_scene(k) for k in ("j01", "j03", "j05", "j08")]
+    intr, target, spec = scenes[0][2], scenes[0][3], scenes[0][4]
+    obs = [cm._observe(s[0], fu.as_scan(s[1], spec), intr, target, spec, 0) for s in scenes]
+    res = J.joint_estimate(obs, target, intr)
+    T_gn = J.refit_without(obs, target, intr, res, 2)
+    full = J.joint_estimate([o for k, o in enumerate(obs) if k != 2], target, intr, T_init=res.T_cam_lidar,
+                            T_lidar_target_init=[T for k, T in enumerate(res.T_lidar_target) if k != 2],
+                            sigma_scales=res.extra["sigma_scales"])
+    dt, dr = fu.pose_error(T_gn, full.T_cam_lidar)
+    dt0, dr0 = fu.pose_error(res.T_cam_lidar, full.T_cam_lidar)
+    assert dt < 5e-5 and dr < 2e-3, (dt, dr)
+    assert dt < dt0 or dt0 < 1e-5                                  # it moved towards the refit, not stayed put
+    with pytest.raises(fu.FusionError, match="leave_out"):
+        J.refit_without(obs, target, intr, res, 4)
+
+
+def test_thick_board_aperture_model_removes_the_bias():
+    from dataclasses import replace
+
+    import importlib
+
+    from flexlib.fusion import joint as J
+
+    cm = importlib.import_module("flexlib.fusion.calibrate")
+    image, scan, intr, target, spec, c = study_scene("j20")                  # 15 mm board, 3 mrad divergence
+    o = cm._observe(image, fu.as_scan(scan, spec), intr, target, spec, 0)
+    thick = J.joint_estimate([o], target, intr)
+    thin = J.joint_estimate([o], replace(target, thickness=0.0), intr)
+    dt_thick = fu.pose_error(thick.T_cam_lidar, c["T_cam_lidar"])[0]
+    assert dt_thick < 0.005, dt_thick
+    # the hole outlines of a thick board seen at 20 deg are not circles of the front face: the aperture model
+    # fits them, the thin model cannot (the robust loss and the board outline keep the thin fit's pose close)
+    assert thick.image_rms_px[0] < 0.5 * thin.image_rms_px[0], (thick.image_rms_px, thin.image_rms_px)
+
+
+def test_beams_sharing_an_azimuth_count_as_one_measurement(obs_yaw0):
+    o = obs_yaw0[0]
+    # a frontal board's vertical sides: every ring crosses a side in the same column gap
+    assert np.median(o.border_shared[o.border_side == 0]) > 5
+    # a hole edge is crossed by each ring at its own azimuth: mostly single points
+    assert np.median(o.edge_shared) <= 2
+    assert np.all(o.edge_sigma > 0) and np.all(o.border_sigma > 0)
+
+
+def test_reported_covariance_is_honest_on_study_scenes():
+    from scipy.stats import chi2
+
+    from flexlib.fusion.study import single_shot_case
+
+    cases = ("j02", "j05", "j08", "j11", "j16", "j19", "j22", "j24")          # yaw, tilt, distance, noise, ...
+    m2 = np.array([single_shot_case(k, "joint")["mahalanobis2"] for k in cases])
+    assert np.all(np.isfinite(m2))
+    # sum of 8 independent chi2(6) variables: reject an over-confident covariance at the 0.1 % level
+    assert m2.sum() < chi2.ppf(0.999, 6 * len(cases)), m2

@@ -52,6 +52,9 @@ class CalibrationReport:
     reliable : bool
     quality : dict
     reasons : tuple
+    covariance : np.ndarray
+        6 x 6 covariance of the extrinsic (rotation vector about {C} axes (rad), translation (m)) from the joint
+        fit (None for the thesis method). The error ``e`` of an honest fit has ``e C^-1 e ~ chi2(6)``.
     """
 
     reprojection_error_px: float
@@ -69,6 +72,7 @@ class CalibrationReport:
     reliable: bool = True
     quality: dict = field(default_factory=dict)
     reasons: tuple = ()
+    covariance: np.ndarray = None
 
 
 @dataclass(frozen=True)
@@ -92,6 +96,8 @@ class MultiReport:
         CalibrationReport-like dicts.
     chi2_reduced : float
     reasons : tuple
+    covariance : np.ndarray
+        6 x 6 covariance of the extrinsic (as :class:`CalibrationReport`).
     """
 
     translation_sigma_m: float
@@ -104,6 +110,7 @@ class MultiReport:
     per_pose: list                # CalibrationReport-like dicts
     chi2_reduced: float
     reasons: tuple = ()
+    covariance: np.ndarray = None
 
 
 def as_scan(cloud, spec: LidarSpec | None = None) -> LidarScan:
@@ -186,7 +193,7 @@ def _report_from(T_cl, res, k, o, intrinsics, target, q, reasons):
     uv = project_points(transform_points(T_cl, lc), intrinsics)
     return CalibrationReport(reprojection_error(uv, o.image.centres), float("nan"), T_cl @ T_lb, T_lb,
                              o.image.centres, uv, lc, o.image, o.circles, "joint", res.translation_sigma_m,
-                             res.rotation_sigma_deg, not reasons, q, tuple(reasons))
+                             res.rotation_sigma_deg, not reasons, q, tuple(reasons), res.covariance.copy())
 
 
 def calibrate(image, cloud, intrinsics: CameraIntrinsics, target: CircleTarget = CircleTarget(), *,
@@ -280,34 +287,46 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     T_cam_lidar : (4, 4) ndarray
     report : MultiReport
     """
-    from .joint import joint_estimate, quality_checks
+    from .joint import joint_estimate, quality_checks, refit_without
 
     images, clouds = list(images), list(clouds)
     if len(images) != len(clouds) or not images:
         raise FusionError(f"images and clouds must be two non-empty sequences of equal length, got "
                           f"{len(images)} and {len(clouds)}")
     obs, left = {}, {}
-    for k, (im, cl) in enumerate(zip(images, clouds)):
+
+    def observe(k):
         try:
-            check_image(im, intrinsics)
-            obs[k] = _observe(im, as_scan(cl, lidar_spec), intrinsics, target, lidar_spec, seed)
+            check_image(images[k], intrinsics)
+            return k, _observe(images[k], as_scan(clouds[k], lidar_spec), intrinsics, target, lidar_spec, seed)
         except FusionError as exc:
-            left[k] = f"target not found: {exc}"
+            return k, f"target not found: {exc}"
+
+    # the poses are measured independently (OpenCV and numpy release the GIL): one thread per core; each
+    # pose's result depends on its own inputs and the seed only, so the order of completion does not matter
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=max(1, min(len(images), os.cpu_count() or 1))) as ex:
+        for k, o in ex.map(observe, range(len(images))):
+            if isinstance(o, str):
+                left[k] = o
+            else:
+                obs[k] = o
     if not obs:
         raise FusionError(f"no pose usable: {left}")
     keys = sorted(obs)
     lopo = {}
     res = joint_estimate([obs[k] for k in keys], target, intrinsics)
     if len(keys) >= 3:
-        for k in keys:
-            others = [obs[j] for j in keys if j != k]
-            r = joint_estimate(others, target, intrinsics, T_init=res.T_cam_lidar)
+        for i, k in enumerate(keys):
+            T_k = refit_without([obs[j] for j in keys], target, intrinsics, res, i)
             o = obs[k]
             # board pose of pose k from its LiDAR data only (SVD rigid fit of its circle centres, F.6-F.10)
             T_lb = o.T_lidar_target0
-            uv = project_points(transform_points(r.T_cam_lidar @ T_lb, target.centres()), intrinsics)
+            uv = project_points(transform_points(T_k @ T_lb, target.centres()), intrinsics)
             lopo[k] = reprojection_error(uv, o.image.centres)
-            q = quality_checks(r.T_cam_lidar, o, intrinsics, target)
+            q = quality_checks(T_k, o, intrinsics, target)
             if q["hole_rays_in_holes"] < 0.9 or q["board_in_mask"] < 0.95:
                 left[k] = (f"fails the quality checks with the extrinsic of the other poses (board returns on the "
                            f"image's board {q['board_in_mask'] * 100:.0f} %, hole rays in the image's holes "
@@ -317,10 +336,12 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
             if k not in left and lopo[k] > max_lopo_px and lopo[k] > 3 * med:
                 left[k] = f"leave-one-pose-out residual {lopo[k]:.2f} px > {max_lopo_px} px and 3 x median"
         if any(k in left for k in keys):
-            keys = [k for k in keys if k not in left]
-            if not keys:
+            kept = [i for i, k in enumerate(keys) if k not in left]
+            if not kept:
                 raise FusionError(f"every pose was left out: {left}")
-            res = joint_estimate([obs[k] for k in keys], target, intrinsics, T_init=res.T_cam_lidar)
+            res = joint_estimate([obs[keys[i]] for i in kept], target, intrinsics, T_init=res.T_cam_lidar,
+                                 T_lidar_target_init=[res.T_lidar_target[i] for i in kept])
+            keys = [keys[i] for i in kept]
     qual, per = {}, []
     for i, k in enumerate(keys):
         qual[k] = quality_checks(res.T_cam_lidar, obs[k], intrinsics, target)
@@ -330,5 +351,5 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
         reasons += [f"pose {k}: {r}" for r in _flags(0.0, 0.0, qual[k])]
     reasons += _flags(res.translation_sigma_m, res.rotation_sigma_deg, {})
     rep = MultiReport(res.translation_sigma_m, res.rotation_sigma_deg, not reasons, tuple(keys), left, lopo, qual,
-                      per, res.chi2_reduced, tuple(reasons))
+                      per, res.chi2_reduced, tuple(reasons), res.covariance.copy())
     return res.T_cam_lidar, rep

@@ -1,22 +1,30 @@
 """The new estimator (beyond the thesis): a joint least-squares calibration over one or more board poses.
 
 Unknowns: the extrinsic ``{}^C T_L`` and, per pose k, the board pose ``{}^L T_B,k``. Residuals, each divided by
-its stated 1-sigma so that the problem is a weighted least squares with a robust (soft-L1) loss:
+its 1-sigma, in one weighted least-squares problem with a robust (soft-L1) loss (``scipy.optimize.least_squares``):
 
-* image: the projective-correct hole centres (:func:`detect_holes_image`) against the projection of the
-  target's centres through ``{}^C T_L {}^L T_B,k`` (sigma from the sub-pixel edge residuals);
-* LiDAR plane: the board's returns must lie on the front face ``z_B = 0`` (sigma = stated range noise): this is
-  the plane normal as a pose constraint, far better determined than four centres;
-* LiDAR hole edges: each range-discontinuity edge point, moved along its ray onto the front face, must lie on
-  its hole's aperture -- the intersection of the front-face circle and the back-face circle seen through the
-  board's thickness; sigma from the azimuth step (the edge lies anywhere between the last hit and the first
-  miss: uniform, ``step * range / sqrt(12)``), the range noise and the beam divergence.
+* image holes: the sub-pixel hole-outline points (:func:`detect_holes_image`), back-projected onto the board,
+  must lie on the hole's aperture -- on a board of thickness t the ray passes only where it clears both the
+  front-face circle and the back-face circle (``max(d_front, d_back) = 0``); the projected outline is fitted to
+  the edges directly, which carries the ellipse shape (board orientation), not just four centres;
+* image outline: the sub-pixel board-outline points must lie on the board's silhouette (union of the front and
+  back faces, ``min(s_front, s_back) = 0``);
+* LiDAR plane: the board's returns on the front face ``z_B = 0`` (sigma = stated range noise): the plane normal
+  as a pose constraint, far better determined than four centres. It enters as the exact square root of the
+  plane's normal equations (4 rows per pose, the same sum of squares as one row per return);
+* LiDAR hole edges and board outline: each range-discontinuity edge point, moved along its ray onto the board
+  (so the range noise drops out), must lie on its hole's aperture or on the board's side. The edge lies anywhere
+  in the gap between the last hit and the first miss, so its sigma is the gap on the board over sqrt(12), across
+  the circle or side (the part along the edge does not count), plus half the beam footprint; beams that share
+  an azimuth share that error, so the points of one hole or side in one column gap weigh together as one.
 
-The covariance ``(J^T J)^{-1}``, scaled by the reduced chi-square when it exceeds 1, gives the 1-sigma of the
-extrinsic (``translation_sigma_m``, ``rotation_sigma_deg``). Quality measures that do not reuse the fitted
-correspondences: LiDAR board returns projected into the image must fall in the image's board mask, and the rays
-that pass through the holes must land inside the image's hole outlines; for several poses, leave-one-pose-out
-reprojection residuals.
+Variance components: each group's sigma is rescaled by the robust (MAD) scatter of its residuals, and inflated by
+``sqrt((1 + rho) / (1 - rho))`` for the lag-1 correlation rho of neighbouring residuals; the covariance
+``(J^T J)^{-1}`` then gives the 1-sigma of the extrinsic (``translation_sigma_m``, ``rotation_sigma_deg``), and
+on the study scenes the error normalised by it follows chi-square with 6 degrees of freedom (notebook F, Sec. 10).
+Quality measures that do not reuse the fitted correspondences: LiDAR board returns projected into the image must
+fall in the image's board mask, and the rays that pass through the holes must land inside the image's hole
+outlines; for several poses, leave-one-pose-out reprojection residuals (:func:`refit_without`).
 """
 from __future__ import annotations
 
@@ -31,7 +39,8 @@ from .lidar import CloudCircles, LidarScan, LidarSpec, detect_circles_cloud, edg
 from .holes_image import ImageHoles
 from .target import CircleTarget
 
-__all__ = ["PoseObservation", "JointResult", "lidar_observation", "joint_estimate", "quality_checks"]
+__all__ = ["PoseObservation", "JointResult", "lidar_observation", "joint_estimate", "refit_without",
+           "quality_checks"]
 
 
 @dataclass(frozen=True)
@@ -63,6 +72,13 @@ class PoseObservation:
         (G,) 1-sigma, m.
     T_lidar_target0 : np.ndarray
         Initial board pose (SVD rigid fit of the circle centres, Eqs. F.6-F.10).
+    plane_R : np.ndarray
+        (4, 4) R factor of ``[board_pts 1]``: ``sum_i ([p_i 1] v)^2 = |plane_R v|^2`` for any plane ``v``.
+    edge_shared : np.ndarray
+        (E,) number of edge points of the same hole in the same column gap (beams sharing an azimuth share
+        the quantisation error: together they weigh as one point).
+    border_shared : np.ndarray
+        (G,) the same for the board-outline points (per side).
     """
 
     image: ImageHoles
@@ -78,6 +94,9 @@ class PoseObservation:
     border_side: np.ndarray       # (G,) 0 = left/right side (|x_B| = W/2), 1 = bottom/top (|y_B| = H/2)
     border_sigma: np.ndarray      # (G,) 1-sigma, m
     T_lidar_target0: np.ndarray   # initial board pose (SVD rigid fit of the circle centres, Eqs. F.6-F.10)
+    plane_R: np.ndarray = None    # (4, 4) R factor of [board_pts 1]
+    edge_shared: np.ndarray = None    # (E,) edge points sharing each one's column gap (one quantisation error)
+    border_shared: np.ndarray = None  # (G,) the same for the outline points
 
 
 def _rodrigues(w):
@@ -88,6 +107,52 @@ def _rodrigues(w):
     k = w / th
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+
+
+def _rodrigues_batch(w):
+    """Rotation matrices (B, 3, 3) of rotation vectors (B, 3) (Rodrigues' formula, first order below 1e-12)."""
+    th = np.linalg.norm(w, axis=1)
+    small = th < 1e-12
+    k = w / np.where(small, 1.0, th)[:, None]
+    K = np.zeros((len(w), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s = np.where(small, th, np.sin(th))[:, None, None]
+    c = np.where(small, 0.0, 1 - np.cos(th))[:, None, None]
+    return np.eye(3)[None] + s * K + c * (K @ K)
+
+
+#: floor of an edge point's 1-sigma (m): ray-cast mesh facets, the mid-gap ray approximation
+_EDGE_FLOOR_M = 0.0003
+
+
+def _cross2(a, b):
+    """z component of the cross products of the rows of ``a`` and ``b`` (their x, y parts)."""
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+
+def _edge_quantisation(scan, cc, step):
+    """Along-scan 1-sigma (m) of each edge point and the scan-line direction in the plane's coordinates.
+
+    The edge lies anywhere between the last hit and the first miss of its ring (uniform), so its error is the
+    gap between the two rays' crossings of the board plane over sqrt(12), along the scan line; the range noise
+    drops out because every edge point is moved along its ray onto the plane.
+    """
+    plane = cc.plane
+    d0 = scan.xyz[cc.edge_idx]
+    d0 = d0 / np.linalg.norm(d0, axis=1, keepdims=True)
+    dm = cc.edge_pts / np.linalg.norm(cc.edge_pts, axis=1, keepdims=True)
+    # the first miss: the last hit's ray turned by one full step about z, towards the shifted (mid-gap) ray
+    a = np.sign(_cross2(d0, dm)) * step
+    d1 = np.column_stack([np.cos(a) * d0[:, 0] - np.sin(a) * d0[:, 1], np.sin(a) * d0[:, 0] + np.cos(a) * d0[:, 1],
+                          d0[:, 2]])
+    p0n = plane.origin @ plane.normal
+
+    def on_plane(d):
+        return plane.to_plane(d * (p0n / np.where(np.abs(d @ plane.normal) > 1e-9, d @ plane.normal, 1e-9))[:, None])
+    g = on_plane(d1) - on_plane(d0)
+    glen = np.linalg.norm(g, axis=1)
+    return glen / np.sqrt(12.0), g / np.maximum(glen, 1e-12)[:, None]
 
 
 def lidar_observation(scan: LidarScan, target: CircleTarget, image: ImageHoles, *, spec: LidarSpec | None = None,
@@ -132,10 +197,7 @@ def lidar_observation(scan: LidarScan, target: CircleTarget, image: ImageHoles, 
     d = np.linalg.norm(uv[:, None, :] - cc.centres_uv[None, :, :], axis=2) - radii[None, :]
     hole = np.argmin(np.abs(d), axis=1)
     rng_e = np.linalg.norm(cc.edge_pts, axis=1)
-    # incidence: the range noise moves a point along its ray; its in-plane part is sigma * sin(incidence)
-    cos_i = np.abs(cc.edge_pts @ plane.normal) / rng_e
-    sig_e = np.sqrt((step * rng_e) ** 2 / 12 + (sigma_r * np.sqrt(1 - cos_i ** 2) / np.maximum(cos_i, 0.2)) ** 2
-                    + (0.5 * div * rng_e) ** 2 + 0.002 ** 2)
+    sig_e, u_scan = _edge_quantisation(scan, cc, step)
     keep = np.abs(d[np.arange(len(d)), hole]) < 3 * sig_e + 0.01 + target.thickness
     # returns behind the board whose ray crosses the plane inside a found hole
     P = scan.xyz
@@ -158,8 +220,28 @@ def lidar_observation(scan: LidarScan, target: CircleTarget, image: ImageHoles, 
     dy = np.abs(np.abs(qb[:, 1]) - target.height / 2)
     side = np.where(dx <= dy, 0, 1)
     near = far_holes & (np.minimum(dx, dy) < 0.04) & (np.abs(qb[:, 2]) < plane_thr)
-    return PoseObservation(image, cc, board, cc.edge_pts[keep], hole[keep], sig_e[keep], hole_rays, sigma_r,
-                           sig_img, cc.edge_pts[near], side[near], sig_e[near], T0)
+    # the quantisation error lies along the scan line: its part across the hole circle / board side
+    nrm = np.zeros_like(uv)
+    rel = uv - cc.centres_uv[hole]
+    nrm[keep] = rel[keep] / np.maximum(np.linalg.norm(rel[keep], axis=1, keepdims=True), 1e-9)
+    ax = (plane.to_plane(np.array([plane.origin + T0[:3, 0]])) - plane.to_plane(np.array([plane.origin])))[0]  # x_B
+    ax /= np.linalg.norm(ax)
+    nrm[near] = np.where(side[near, None] == 0, ax, [-ax[1], ax[0]])
+    across = np.abs(np.sum(nrm * u_scan, axis=1))
+    sig_q = np.sqrt((sig_e * across) ** 2 + (0.5 * div * rng_e) ** 2 + _EDGE_FLOOR_M ** 2)
+    # beams that share an azimuth share the quantisation error: points of one hole (or board side) in the same
+    # column gap are one measurement, so each gets sqrt(n) times the sigma (n points = the weight of one)
+    col = scan.column[cc.edge_idx].astype(np.int64)
+    gap = np.sign(_cross2(scan.xyz[cc.edge_idx], cc.edge_pts)).astype(np.int64)
+    positive = np.where(side == 0, qb[:, 0], qb[:, 1]) > 0           # right / top side of the board
+    grp = np.where(keep, hole, np.where(near, 100 + 10 * side + positive, -1))
+    key = np.stack([col, gap, grp], axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    n_grp = cnt[inv.ravel()]
+    plane_R = np.linalg.qr(np.column_stack([board, np.ones(len(board))]), mode="r")
+    return PoseObservation(image, cc, board, cc.edge_pts[keep], hole[keep], sig_q[keep], hole_rays, sigma_r,
+                           sig_img, cc.edge_pts[near], side[near], sig_q[near], T0, plane_R, n_grp[keep],
+                           n_grp[near])
 
 
 @dataclass(frozen=True)
@@ -196,82 +278,227 @@ class JointResult:
     extra: dict = field(default_factory=dict)
 
 
-def _residuals(x, obs, target, intr, T_cl0, with_parts=False, scales=(1.0, 1.0, 1.0, 1.0)):
-    w = x[:3]
-    R_cl = _rodrigues(w) @ T_cl0[:3, :3]
-    t_cl = T_cl0[:3, 3] + x[3:6]
-    out, parts = [], []
-    cB = target.centres()
-    radii = target.radii()
-    for k, o in enumerate(obs):
-        wk, tk = x[6 + 6 * k:9 + 6 * k], x[9 + 6 * k:12 + 6 * k]
-        R_lb = _rodrigues(wk) @ o.T_lidar_target0[:3, :3]
-        t_lb = o.T_lidar_target0[:3, 3] + tk
-        # image: the sub-pixel outline points, back-projected onto the board plane, must lie on the hole
-        # circles (distance in the plane converted to px at the point's depth): the projected outline fitted to
-        # the edges directly, which carries the ellipse shape (board orientation), not just four centres
-        R_cb = R_cl @ R_lb
-        t_cb = R_cl @ t_lb + t_cl
-        nC = R_cb[:, 2]
-        X = np.column_stack([o.image.edge_xy, np.ones(len(o.image.edge_xy))])
-        den = X @ nC
-        lam = (t_cb @ nC) / np.where(np.abs(den) > 1e-12, den, 1e-12)
-        Q = X * lam[:, None]
-        qB = (Q - t_cb) @ R_cb
-        c_img = cB[o.image.edge_hole, :2]
-        d_img = np.linalg.norm(qB[:, :2] - c_img, axis=1) - radii[o.image.edge_hole]
-        f_px = 0.5 * (intr.fx + intr.fy)
-        r_img = d_img * f_px / np.maximum(np.abs(lam), 1e-6) / o.image_sigma_px
-        if np.any(lam <= 0):
-            r_img = np.full(len(lam), 1e3)
-        # plane: z_B of the board returns
-        zb = (o.board_pts - t_lb) @ R_lb[:, 2]
-        r_pl = zb / max(o.range_sigma_m, 0.002)
-        # edges: along the ray onto the front face, then the aperture of the (thick) board
-        n, p0 = R_lb[:, 2], t_lb
-        e = o.edge_pts
-        s = (p0 @ n) / (e @ n)
-        q = e * s[:, None]
-        qb = (q - t_lb) @ R_lb                   # in {B}
-        ray_b = (e / np.linalg.norm(e, axis=1, keepdims=True)) @ R_lb
-        c = cB[o.edge_hole, :2]
-        d_front = np.linalg.norm(qb[:, :2] - c, axis=1) - radii[o.edge_hole]
-        if target.thickness > 0:
-            shift = -target.thickness * ray_b[:, :2] / ray_b[:, 2:3]
-            d_back = np.linalg.norm(qb[:, :2] - shift - c, axis=1) - radii[o.edge_hole]
-            d_front = np.maximum(d_front, d_back)
-        r_ed = d_front / o.edge_sigma
-        # board outline (left/right and bottom/top sides)
-        g = o.border_pts
-        if len(g):
-            sg = (p0 @ n) / (g @ n)
-            gb = (g * sg[:, None] - t_lb) @ R_lb
-            half = np.where(o.border_side == 0, target.width / 2, target.height / 2)
-            coord = np.where(o.border_side == 0, np.abs(gb[:, 0]), np.abs(gb[:, 1]))
-            r_bd = (coord - half) / o.border_sigma
+_GROUPS = ("image", "outline", "plane", "edges", "border")
+
+
+@dataclass(frozen=True)
+class _Geo:
+    """Target geometry the residuals need (computed once per fit)."""
+
+    cB: np.ndarray          # (n, 2) hole centres, target order
+    radii: np.ndarray       # (n,)
+    t: float                # thickness; the back face is z_B = -t
+    half: np.ndarray        # (2,) W/2, H/2
+    f_px: float
+
+
+def _in_plane(rays, lam, t, R):
+    """In-plane coordinates (B, E, 2) of the points ``rays * lam`` of a frame at ``t``, axes ``R`` (B, 3, 3)."""
+    Q = rays[None] * lam[..., None]
+    return np.matmul(Q - t[:, None, :], R[:, :, :2])
+
+
+def _hole_distance(q_front, q_back, c, r):
+    """Signed distance (> 0 on the board) of rays to a hole's aperture: the ray passes the hole only if it passes
+    the front-face circle and the back-face circle, so the aperture boundary is ``max(d_front, d_back) = 0``."""
+    d = np.linalg.norm(q_front - c, axis=-1) - r
+    if q_back is not None:
+        d = np.maximum(d, np.linalg.norm(q_back - c, axis=-1) - r)
+    return d
+
+
+def _side_distance(q_front, q_back, side, half):
+    """Signed distance (> 0 outside) of rays to the board's silhouette side: the union of front and back face,
+    so the boundary is ``min(s_front, s_back) = 0`` with ``s = |x_B| - W/2`` (side 0) or ``|y_B| - H/2`` (1)."""
+    def s(q):
+        return np.where(side == 0, np.abs(q[..., 0]), np.abs(q[..., 1])) - half[side]
+    d = s(q_front)
+    if q_back is not None:
+        d = np.minimum(d, s(q_back))
+    return d
+
+
+def _pose_residuals(Rcl, tcl, Rlb, tlb, o, g: _Geo, cache):
+    """Residuals (B, m) of one pose for a batch of B parameter sets, each group in units of its stated sigma.
+
+    Groups (in ``_GROUPS`` order): image hole outlines, image board outline, LiDAR plane (4 rows: the exact
+    square-root of the plane's normal equations), LiDAR hole edges, LiDAR board outline.
+    """
+    Rcb = Rcl @ Rlb
+    tcb = np.matmul(Rcl, tlb[:, :, None])[:, :, 0] + tcl
+    nC = Rcb[:, :, 2]
+    dC = np.sum(tcb * nC, axis=1)                   # front face: nC . Q = dC (camera frame)
+    out = []
+    for X, kind, sig in ((cache["X_holes"], "holes", o.image_sigma_px), (cache["X_outline"], "outline",
+                                                                         cache["outline_sigma_px"])):
+        if not len(X):
+            out.append(np.zeros((len(Rcl), 0)))
+            continue
+        den = nC @ X.T
+        den = np.where(np.abs(den) > 1e-12, den, 1e-12)
+        lam = dC[:, None] / den
+        qf = _in_plane(X, lam, tcb, Rcb)
+        qk = _in_plane(X, (dC - g.t)[:, None] / den, tcb, Rcb) if g.t > 0 else None
+        if kind == "holes":
+            h = o.image.edge_hole
+            d = _hole_distance(qf, qk, g.cB[h], g.radii[h])
         else:
-            r_bd = np.zeros(0)
-        out += [r_img / scales[0], r_pl / scales[1], r_ed / scales[2], r_bd / scales[3]]
-        parts.append((r_img, zb, d_front, r_bd))
-    r = np.concatenate(out)
-    return (r, parts) if with_parts else r
+            d = _side_distance(qf, qk, cache["outline_side"], g.half)
+        r = d * g.f_px / np.maximum(np.abs(lam), 1e-6) / sig
+        out.append(np.where(np.all(lam > 0, axis=1, keepdims=True), r, 1e3))
+    # LiDAR plane: sum_i ((p_i - t_lb) . n)^2 = |U [n; -t_lb . n]|^2 with U the R factor of [P 1]
+    n = Rlb[:, :, 2]
+    p0n = np.sum(tlb * n, axis=1)
+    v = np.column_stack([n, -p0n])
+    out.append(v @ o.plane_R.T / max(o.range_sigma_m, 0.002))
+    for pts, kind, sig in ((o.edge_pts, "holes", o.edge_sigma), (o.border_pts, "outline", o.border_sigma)):
+        if not len(pts):
+            out.append(np.zeros((len(Rcl), 0)))
+            continue
+        en = n @ pts.T
+        en = np.where(np.abs(en) > 1e-12, en, 1e-12)
+        qf = _in_plane(pts, p0n[:, None] / en, tlb, Rlb)
+        qk = _in_plane(pts, (p0n - g.t)[:, None] / en, tlb, Rlb) if g.t > 0 else None
+        if kind == "holes":
+            d = _hole_distance(qf, qk, g.cB[o.edge_hole], g.radii[o.edge_hole])
+        else:
+            d = _side_distance(qf, qk, o.border_side, g.half)
+        out.append(d / sig)
+    return out
 
 
-def _normalised(part, o, g):
-    """Residual group ``g`` (image, plane, edges, border) of one pose in units of its stated sigma."""
-    r_img, zb, d_front, r_bd = part
-    if g == 0:
-        return r_img
-    if g == 1:
-        return zb / max(o.range_sigma_m, 0.002)
-    if g == 2:
-        return d_front / o.edge_sigma
-    return r_bd
+class _Problem:
+    """The joint least-squares problem: parameters ``x = [w_CL, dt_CL, (w_k, dt_k) per pose]`` about reference
+    poses; residual evaluation and a batched central-difference Jacobian (one batched evaluation per pose)."""
+
+    H = 1e-6
+
+    def __init__(self, obs, target, intr, T_cl0, T_lb0):
+        self.obs, self.T_cl0, self.T_lb0 = obs, T_cl0, T_lb0
+        self.g = _Geo(target.centres()[:, :2].copy(), target.radii().copy(), float(target.thickness),
+                      np.array([target.width / 2, target.height / 2]), 0.5 * (intr.fx + intr.fy))
+        self.cache = []
+        for o in obs:
+            oxy = getattr(o.image, "outline_xy", None)
+            oxy = np.zeros((0, 2)) if oxy is None else np.asarray(oxy, float).reshape(-1, 2)
+            self.cache.append({
+                "X_holes": np.column_stack([o.image.edge_xy, np.ones(len(o.image.edge_xy))]),
+                "X_outline": np.column_stack([oxy, np.ones(len(oxy))]),
+                "outline_side": (np.zeros(0, int) if not len(oxy) else np.asarray(o.image.outline_side, int)),
+                "outline_sigma_px": float(max(getattr(o.image, "outline_sigma_px", None) or 0.0, 0.1))})
+        self.scales = np.ones(len(_GROUPS))
+        self.sizes = [[a.shape[1] for a in self._pose(np.zeros((1, 12)), k)] for k in range(len(obs))]
+        # row weights: points that share one quantisation error weigh together as one
+        self.weights = []
+        for o, sz in zip(obs, self.sizes):
+            w = [np.ones(n) for n in sz]
+            for g, shared in (("edges", o.edge_shared), ("border", o.border_shared)):
+                if shared is not None and len(shared):
+                    w[_GROUPS.index(g)] = 1.0 / np.sqrt(np.asarray(shared, float))
+            self.weights.append(w)
+        self.n = 6 + 6 * len(obs)
+
+    def _pose(self, xk, k):
+        """Group residuals of pose k for parameter rows ``xk`` (B, 12) = (extrinsic 6, pose k 6)."""
+        Rcl = _rodrigues_batch(xk[:, :3]) @ self.T_cl0[:3, :3]
+        tcl = self.T_cl0[:3, 3] + xk[:, 3:6]
+        Rlb = _rodrigues_batch(xk[:, 6:9]) @ self.T_lb0[k][:3, :3]
+        tlb = self.T_lb0[k][:3, 3] + xk[:, 9:12]
+        return _pose_residuals(Rcl, tcl, Rlb, tlb, self.obs[k], self.g, self.cache[k])
+
+    def _xk(self, x, k):
+        return np.concatenate([x[:6], x[6 + 6 * k:12 + 6 * k]])
+
+    def residuals(self, x):
+        out = []
+        for k in range(len(self.obs)):
+            out += [a[0] * w / s for a, w, s in zip(self._pose(self._xk(x, k)[None], k), self.weights[k],
+                                                     self.scales)]
+        return np.concatenate(out)
+
+    def parts(self, x):
+        """Per pose, the group residuals (stated-sigma units, unscaled) at ``x``."""
+        return [[a[0] for a in self._pose(self._xk(x, k)[None], k)] for k in range(len(self.obs))]
+
+    def jacobian(self, x):
+        """Sparse (CSR) Jacobian: each pose's rows depend on the extrinsic and on that pose only."""
+        from scipy.sparse import csr_matrix
+
+        vals, cols, m0 = [], [], 0
+        E = np.eye(12) * self.H
+        for k in range(len(self.obs)):
+            xk = self._xk(x, k)
+            f = np.concatenate([a * w / s for a, w, s in zip(self._pose(np.vstack([xk + E, xk - E]), k),
+                                                              self.weights[k], self.scales)], axis=1)
+            vals.append(((f[:12] - f[12:]) / (2 * self.H)).T)
+            cols.append(np.broadcast_to(np.r_[np.arange(6), 6 + 6 * k + np.arange(6)], vals[-1].shape))
+            m0 += f.shape[1]
+        v, c = np.vstack(vals), np.vstack(cols)
+        return csr_matrix((v.ravel(), c.ravel(), np.arange(0, v.size + 1, 12)), shape=(m0, self.n))
+
+    def robust_mask(self):
+        """True for the rows under the robust loss (all but the plane's 4 square-root rows per pose)."""
+        m = []
+        for sz in self.sizes:
+            for g, n_g in zip(_GROUPS, sz):
+                m.append(np.full(n_g, g != "plane"))
+        return np.concatenate(m)
+
+    def transforms(self, x):
+        R_cl = _rodrigues(x[:3]) @ self.T_cl0[:3, :3]
+        T_cl = make_transform(R_cl, self.T_cl0[:3, 3] + x[3:6])
+        T_lb = [make_transform(_rodrigues(x[6 + 6 * k:9 + 6 * k]) @ T0[:3, :3], T0[:3, 3] + x[9 + 6 * k:12 + 6 * k])
+                for k, T0 in enumerate(self.T_lb0)]
+        return T_cl, T_lb
+
+
+def _mixed_loss(mask, kind):
+    """A loss for ``least_squares`` that is robust (``kind``) on ``mask`` rows and linear on the others."""
+    def loss(z):
+        rho = np.empty((3, z.size))
+        rho[0], rho[1], rho[2] = z, 1.0, 0.0
+        zm = z[mask]
+        if kind == "soft_l1":
+            t = 1 + zm
+            rho[0, mask], rho[1, mask], rho[2, mask] = 2 * (t ** 0.5 - 1), t ** -0.5, -0.5 * t ** -1.5
+        elif kind == "cauchy":
+            rho[0, mask], rho[1, mask], rho[2, mask] = np.log1p(zm), 1 / (1 + zm), -1 / (1 + zm) ** 2
+        elif kind == "huber":
+            big = zm > 1
+            rho[0, mask] = np.where(big, 2 * np.sqrt(zm) - 1, zm)
+            rho[1, mask] = np.where(big, 1 / np.sqrt(np.maximum(zm, 1e-300)), 1.0)
+            rho[2, mask] = np.where(big, -0.5 / np.maximum(zm, 1e-300) ** 1.5, 0.0)
+        elif kind != "linear":
+            raise FusionError(f"loss must be one of 'soft_l1', 'cauchy', 'huber', 'linear', got {kind!r}")
+        return rho
+    return loss
+
+
+def _correlation_factor(r) -> float:
+    """sqrt((1 + rho) / (1 - rho)) for the lag-1 autocorrelation rho of residuals in measurement order.
+
+    Neighbouring outline points share pixel-grid and blur errors and neighbouring edge points share azimuth
+    steps, so n correlated residuals carry the information of about n (1 - rho) / (1 + rho) independent ones
+    (AR(1)); inflating the group's sigma by this factor keeps the covariance honest. rho is clipped to
+    [0, 0.9] (a factor of 1 to 4.4)."""
+    r = np.asarray(r, float)
+    if r.size < 8:
+        return 1.0
+    r = r - np.median(r)
+    den = float(np.sum(r * r))
+    rho = float(np.sum(r[1:] * r[:-1]) / den) if den > 0 else 0.0
+    rho = min(max(rho, 0.0), 0.9)
+    return float(np.sqrt((1 + rho) / (1 - rho)))
 
 
 def joint_estimate(obs: list, target: CircleTarget, intr: CameraIntrinsics, *, T_init=None,
-                   loss: str = "soft_l1", f_scale: float = 3.0) -> JointResult:
+                   T_lidar_target_init=None, loss: str = "soft_l1", f_scale: float = 3.0,
+                   sigma_scales: dict | None = None) -> JointResult:
     """Joint weighted least squares over all correspondences of all poses (beyond the thesis).
+
+    The board plane enters through the exact square root of its normal equations (4 rows per pose, the same
+    sum of squares as one row per return), so the problem size does not grow with the number of returns; the
+    robust loss acts on the image, edge and outline rows (the plane's returns are RANSAC inliers).
 
     Parameters
     ----------
@@ -283,10 +510,15 @@ def joint_estimate(obs: list, target: CircleTarget, intr: CameraIntrinsics, *, T
         The camera.
     T_init : (4, 4) array_like, optional
         Initial extrinsic; default: Eq. (F.11) from the first pose's PnP and SVD poses.
-    loss : str
+    T_lidar_target_init : list of (4, 4) array_like, optional
+        Initial board poses in {L}, one per pose; default: each pose's SVD rigid fit (Eqs. F.6-F.10).
+    loss : {"soft_l1", "cauchy", "huber", "linear"}
         Robust loss of ``scipy.optimize.least_squares``.
     f_scale : float
         Soft margin of the loss in units of sigma.
+    sigma_scales : dict, optional
+        Variance components (group -> factor on its stated sigma) to use as given, e.g. those of a previous
+        fit (``JointResult.extra["sigma_scales"]``); default: estimated from the residuals of a first solve.
 
     Returns
     -------
@@ -296,81 +528,117 @@ def joint_estimate(obs: list, target: CircleTarget, intr: CameraIntrinsics, *, T
 
     if not obs:
         raise FusionError("obs is empty: need at least one pose")
-    if T_init is None:
-        cands = [compose(o.image.T_cam_target, o.T_lidar_target0) for o in obs]
-        T_init = cands[0]
-    T0 = np.asarray(T_init, float)
-    from scipy.sparse import lil_matrix
-
-    x0 = np.zeros(6 + 6 * len(obs))
-    _, parts0 = _residuals(x0, obs, target, intr, T0, with_parts=True)
-    sizes = [sum(len(a) for a in pi) for pi in parts0]
-    # each pose's residuals depend on the extrinsic and on that pose only: a sparse Jacobian, so finite
-    # differences need 12 evaluations whatever the number of poses
-    S = lil_matrix((sum(sizes), len(x0)), dtype=np.int8)
-    row = 0
-    for k, n_k in enumerate(sizes):
-        S[row:row + n_k, :6] = 1
-        S[row:row + n_k, 6 + 6 * k:12 + 6 * k] = 1
-        row += n_k
-    block = np.zeros(sum(sizes), int)
-    row = 0
-    for k, n_k in enumerate(sizes):
-        block[row:row + n_k] = k
-        row += n_k
-
-    def jac(x, *args):
-        # grouped forward differences: the 6 extrinsic columns, then column j of every pose at once (each pose
-        # moves only its own rows), so 12 evaluations whatever the number of poses
-        f0 = _residuals(x, *args)
-        Jm = np.zeros((f0.size, x.size))
-        h = 1e-7
-        for j in range(6):
-            xp = x.copy()
-            xp[j] += h
-            Jm[:, j] = (_residuals(xp, *args) - f0) / h
-        for j in range(6):
-            xp = x.copy()
-            xp[6 + j::6] += h
-            d = (_residuals(xp, *args) - f0) / h
-            Jm[np.arange(f0.size), 6 + 6 * block + j] = d
-        return Jm
-
-    sol = least_squares(_residuals, x0, jac=jac, args=(obs, target, intr, T0), loss=loss, f_scale=f_scale,
-                        method="trf", x_scale="jac", max_nfev=100)
-    # variance components: each group's stated sigma rescaled by its robust RMS of normalised residuals
-    # (MAD-based), clipped to [0.33, 3]; then solved again -- the covariance then rests on the scatter the data
-    # show, not only on the noise model
-    _, p1 = _residuals(sol.x, obs, target, intr, T0, with_parts=True)
-    scales = []
-    for g in range(4):
-        rg = np.concatenate([_normalised(pi, o, g) for pi, o in zip(p1, obs)])
-        s_g = 1.4826 * np.median(np.abs(rg)) if rg.size >= 8 else 1.0
-        scales.append(float(np.clip(s_g, 0.33, 3.0)))
-    sol = least_squares(_residuals, sol.x, jac=jac, args=(obs, target, intr, T0, False, scales), loss=loss,
-                        f_scale=f_scale, method="trf", x_scale="jac", max_nfev=100)
-    r, parts = _residuals(sol.x, obs, target, intr, T0, True, scales)
-    J = sol.jac
-    m, p = J.shape
-    JtJ = J.T @ J
+    if not (np.isfinite(f_scale) and f_scale > 0):
+        raise FusionError(f"f_scale must be a positive number of sigmas, got {f_scale!r}")
+    T0 = np.asarray(compose(obs[0].image.T_cam_target, obs[0].T_lidar_target0) if T_init is None else T_init,
+                    float)
+    T_lb0 = [o.T_lidar_target0 for o in obs] if T_lidar_target_init is None else \
+        [np.asarray(T, float) for T in T_lidar_target_init]
+    if len(T_lb0) != len(obs):
+        raise FusionError(f"T_lidar_target_init must hold one pose per observation ({len(obs)}), got {len(T_lb0)}")
+    pb = _Problem(obs, target, intr, T0, T_lb0)
+    lossf = _mixed_loss(pb.robust_mask(), loss)
+    kw = dict(jac=lambda x: pb.jacobian(x), loss=lossf, f_scale=f_scale, method="trf", x_scale="jac",
+              tr_solver="lsmr", max_nfev=100)
+    x0 = np.zeros(pb.n)
+    if sigma_scales is not None:
+        if set(sigma_scales) != set(_GROUPS) or not all(np.isfinite(v) and v > 0 for v in sigma_scales.values()):
+            raise FusionError(f"sigma_scales must map each of {_GROUPS} to a positive factor, got {sigma_scales!r}")
+        scales = [float(sigma_scales[g]) for g in _GROUPS]
+    else:
+        # variance components: each group's stated sigma rescaled by the robust RMS (MAD) of its normalised
+        # residuals at a first solution, clipped to [0.33, 3]; then solved again, so the covariance rests on the
+        # scatter the data show and not only on the noise model (the plane's from the per-return distances)
+        x0 = least_squares(pb.residuals, x0, **kw).x
+        T_cl, T_lb = pb.transforms(x0)
+        pr = pb.parts(x0)
+        scales = []
+        for gi, g in enumerate(_GROUPS):
+            if g == "plane":
+                rg = np.concatenate([((o.board_pts - T[:3, 3]) @ T[:3, 2]) / max(o.range_sigma_m, 0.002)
+                                     for o, T in zip(obs, T_lb)])
+            else:
+                rg = np.concatenate([p[gi] for p in pr])
+            s_g = 1.4826 * np.median(np.abs(rg)) if rg.size >= 8 else 1.0
+            scales.append(float(np.clip(s_g, 0.33, 3.0)) * _correlation_factor(rg))
+    pb.scales = np.array(scales)
+    sol = least_squares(pb.residuals, x0, **kw)
+    r = sol.fun
+    J = sol.jac.toarray() if hasattr(sol.jac, "toarray") else np.asarray(sol.jac)
+    n_plane = sum(len(o.board_pts) for o in obs)
+    m = r.size - 4 * len(obs) + n_plane                   # residual count: one per plane return
+    p = J.shape[1]
     chi2 = float(np.sum(r ** 2) / max(m - p, 1))
     try:
-        cov = np.linalg.inv(JtJ) * max(chi2, 1.0)
+        cov = np.linalg.inv(J.T @ J) * max(chi2, 1.0)
     except np.linalg.LinAlgError:
         cov = np.full((p, p), np.inf)
-    R_cl = _rodrigues(sol.x[:3]) @ T0[:3, :3]
-    T_cl = make_transform(R_cl, T0[:3, 3] + sol.x[3:6])
-    T_lb = []
-    for k, o in enumerate(obs):
-        wk, tk = sol.x[6 + 6 * k:9 + 6 * k], sol.x[9 + 6 * k:12 + 6 * k]
-        T_lb.append(make_transform(_rodrigues(wk) @ o.T_lidar_target0[:3, :3], o.T_lidar_target0[:3, 3] + tk))
+    T_cl, T_lb = pb.transforms(sol.x)
+    parts = pb.parts(sol.x)
     c6 = cov[:6, :6]
+    gi = {g: i for i, g in enumerate(_GROUPS)}
     return JointResult(T_cl, T_lb, c6, float(np.sqrt(np.trace(c6[3:, 3:]))),
                        float(np.degrees(np.sqrt(np.trace(c6[:3, :3])))), chi2,
-                       [float(np.sqrt(np.mean((pi[0] * o.image_sigma_px) ** 2))) for pi, o in zip(parts, obs)],
-                       [float(np.sqrt(np.mean(pi[1] ** 2))) for pi in parts],
-                       [float(np.sqrt(np.mean(pi[2] ** 2))) if len(pi[2]) else float("nan") for pi in parts], m,
-                       {"sigma_scales": scales})
+                       [float(np.sqrt(np.mean((pi[gi["image"]] * o.image_sigma_px) ** 2))) for pi, o in
+                        zip(parts, obs)],
+                       [float(np.sqrt(np.mean(((o.board_pts - T[:3, 3]) @ T[:3, 2]) ** 2)))
+                        for o, T in zip(obs, T_lb)],
+                       [float(np.sqrt(np.mean((pi[gi["edges"]] * o.edge_sigma) ** 2))) if len(o.edge_sigma)
+                        else float("nan") for pi, o in zip(parts, obs)], m,
+                       {"sigma_scales": dict(zip(_GROUPS, scales)), "nfev": int(sol.nfev),
+                        "cost": float(sol.cost), "x": sol.x.copy()})
+
+
+def refit_without(obs: list, target: CircleTarget, intr: CameraIntrinsics, res: JointResult, leave_out: int, *,
+                  loss: str = "soft_l1", f_scale: float = 3.0, iterations: int = 4):
+    """Extrinsic fitted to all poses but ``leave_out``, by Gauss-Newton steps from the joint solution.
+
+    The leave-one-pose-out refit of :func:`flexlib.fusion.calibrate_multi`: the full solution is an excellent
+    start for the reduced problem, so a few iteratively reweighted Gauss-Newton steps (the robust loss's
+    weights, the variance components of ``res``) reach its minimum; beyond the thesis.
+
+    Parameters
+    ----------
+    obs : list of PoseObservation
+        The poses ``res`` was fitted to.
+    target : CircleTarget
+        The board.
+    intr : CameraIntrinsics
+        The camera.
+    res : JointResult
+        The joint solution over all of ``obs``.
+    leave_out : int
+        Index (into ``obs``) of the pose to leave out.
+    loss : str
+        Robust loss (as :func:`joint_estimate`).
+    f_scale : float
+        Soft margin of the loss in units of sigma.
+    iterations : int
+        Gauss-Newton steps at most (stops when the step is below 1e-10).
+
+    Returns
+    -------
+    (4, 4) ndarray
+        ``{}^C T_L`` from the other poses.
+    """
+    if not (0 <= leave_out < len(obs)) or len(obs) < 2:
+        raise FusionError(f"leave_out must be in 0..{len(obs) - 1} with at least two poses, got {leave_out!r}")
+    keep = [k for k in range(len(obs)) if k != leave_out]
+    pb = _Problem([obs[k] for k in keep], target, intr, res.T_cam_lidar, [res.T_lidar_target[k] for k in keep])
+    pb.scales = np.array([res.extra["sigma_scales"][g] for g in _GROUPS])
+    lossf, mask = _mixed_loss(pb.robust_mask(), loss), pb.robust_mask()
+    x = np.zeros(pb.n)
+    J = pb.jacobian(x)                   # the Jacobian barely changes over these small steps: computed once
+    for _ in range(iterations):
+        r = pb.residuals(x)
+        w = lossf((r / f_scale) ** 2)[1]                   # IRLS weights rho'(z)
+        w[~mask] = 1.0
+        JW = J.multiply(w[:, None]).tocsr()
+        dx = -np.linalg.solve((J.T @ JW).toarray(), JW.T @ r)
+        x = x + dx
+        if np.max(np.abs(dx)) < 1e-10:
+            break
+    return pb.transforms(x)[0]
 
 
 def quality_checks(T_cam_lidar, obs: PoseObservation, intr: CameraIntrinsics, target: CircleTarget) -> dict:

@@ -8,7 +8,7 @@ import numpy as np
 
 from ._validate import FusionError
 
-__all__ = ["study_scene", "single_shot_case", "multi_pose_case", "MULTI_POSE_GROUPS"]
+__all__ = ["study_scene", "single_shot_case", "multi_pose_case", "mahalanobis2", "MULTI_POSE_GROUPS"]
 
 #: scenes with the same rig, lens and LiDAR (64 beams, 1 cm noise): usable together as multi-pose sets
 MULTI_POSE_GROUPS = ("yaw", "tilt", "distance")
@@ -63,6 +63,34 @@ def study_scene(case: str):
     return ds.image(c["image"]), scan, intr, target, spec, c
 
 
+def mahalanobis2(T_est, T_true, covariance) -> float:
+    """Squared Mahalanobis distance of an extrinsic's error under its reported covariance (beyond the thesis).
+
+    The error is ``(w, dt)`` with ``R_est = exp([w]x) R_true`` (rotation vector about the {C} axes) and
+    ``dt = t_est - t_true``, the parametrisation of the joint fit's covariance.
+
+    Parameters
+    ----------
+    T_est, T_true : (4, 4) array_like
+        Estimated and true ``{}^C T_L``.
+    covariance : (6, 6) array_like
+        The reported covariance (rad, m).
+
+    Returns
+    -------
+    float
+        ``e C^-1 e``: chi-square with 6 degrees of freedom (mean 6) when the covariance is honest.
+    """
+    from scipy.spatial.transform import Rotation
+
+    T_est, T_true, C = (np.asarray(a, float) for a in (T_est, T_true, covariance))
+    if C.shape != (6, 6) or not np.all(np.isfinite(C)):
+        raise FusionError(f"covariance must be a finite 6 x 6 matrix, got shape {C.shape}")
+    w = Rotation.from_matrix(T_est[:3, :3] @ T_true[:3, :3].T).as_rotvec()
+    e = np.r_[w, T_est[:3, 3] - T_true[:3, 3]]
+    return float(e @ np.linalg.solve(C, e))
+
+
 def single_shot_case(case: str, method: str) -> dict:
     """Calibrate one study scene with ``method`` and compare with the truth (a sweep case; beyond the thesis).
 
@@ -77,20 +105,25 @@ def single_shot_case(case: str, method: str) -> dict:
     -------
     dict
         ``calibrated`` (a pose came back), ``reliable`` (not flagged), ``dt_mm``, ``dr_deg`` (error against the
-        truth), ``sigma_t_mm``, ``sigma_r_deg``, ``reproj_px``, ``board_in_mask``, ``hole_rays_in_holes``, ``why``.
+        truth), ``sigma_t_mm``, ``sigma_r_deg``, ``reproj_px``, ``board_in_mask``, ``hole_rays_in_holes``,
+        ``mahalanobis2`` (the error normalised by the reported covariance; chi-square with 6 degrees of freedom
+        when the covariance is honest; NaN for the thesis method), ``why``.
     """
     from .calibrate import calibrate
     from .geometry import pose_error
 
     image, scan, intr, target, spec, c = study_scene(case)
     out = dict(calibrated=False, reliable=False, dt_mm=np.nan, dr_deg=np.nan, sigma_t_mm=np.nan,
-               sigma_r_deg=np.nan, reproj_px=np.nan, board_in_mask=np.nan, hole_rays_in_holes=np.nan, why="")
+               sigma_r_deg=np.nan, reproj_px=np.nan, board_in_mask=np.nan, hole_rays_in_holes=np.nan,
+               mahalanobis2=np.nan, why="")
     try:
         T, rep = calibrate(image, scan, intr, target, lidar_spec=spec, method=method)
     except FusionError as exc:
         out["why"] = str(exc)[:160]
         return out
     dt, dr = pose_error(T, c["T_cam_lidar"])
+    if rep.covariance is not None:
+        out["mahalanobis2"] = mahalanobis2(T, c["T_cam_lidar"], rep.covariance)
     out.update(calibrated=True, reliable=bool(rep.reliable), dt_mm=dt * 1000, dr_deg=dr,
                sigma_t_mm=rep.translation_sigma_m * 1000, sigma_r_deg=rep.rotation_sigma_deg,
                reproj_px=rep.reprojection_error_px, board_in_mask=rep.quality.get("board_in_mask", np.nan),
