@@ -287,7 +287,7 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     T_cam_lidar : (4, 4) ndarray
     report : MultiReport
     """
-    from .joint import joint_estimate, quality_checks, refit_without
+    from .joint import joint_estimate, leave_one_out, quality_checks
 
     images, clouds = list(images), list(clouds)
     if len(images) != len(clouds) or not images:
@@ -319,8 +319,9 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     lopo = {}
     res = joint_estimate([obs[k] for k in keys], target, intrinsics)
     if len(keys) >= 3:
+        loo = leave_one_out([obs[j] for j in keys], target, intrinsics, res)
         for i, k in enumerate(keys):
-            T_k = refit_without([obs[j] for j in keys], target, intrinsics, res, i)
+            T_k = loo[i]
             o = obs[k]
             # board pose of pose k from its LiDAR data only (SVD rigid fit of its circle centres, F.6-F.10)
             T_lb = o.T_lidar_target0

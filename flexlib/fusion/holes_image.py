@@ -188,21 +188,26 @@ def _fit_conic(xy):
     return C, e_xy, float(np.sqrt(np.mean(res ** 2)))
 
 
-def _board_mask(grey, centres, radii, i_hole, i_board):
+def _board_mask(grey, centres, radii, i_hole, i_board, roi=None):
+    """The bright (board-coloured) connected region around the holes, searched inside ``roi`` = (u0, v0, u1,
+    v1) px (the projected board with a margin; the whole image when None)."""
     import cv2
 
-    thr = 0.5 * (i_hole + i_board)
-    m = (grey > thr) if i_board > i_hole else (grey < thr)
-    m = m.astype(np.uint8)
-    n, lab = cv2.connectedComponents(m, connectivity=8)
-    keep = np.zeros(n, bool)
     h, w = grey.shape
+    u0, v0, u1, v1 = (0, 0, w, h) if roi is None else roi
+    sub = grey[v0:v1, u0:u1]
+    thr = 0.5 * (i_hole + i_board)
+    m = (sub > thr) if i_board > i_hole else (sub < thr)
+    n, lab = cv2.connectedComponents(m.astype(np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
     for c, r in zip(centres, radii):
         for a in np.linspace(0, 2 * np.pi, 12, endpoint=False):
-            u, v = int(round(c[0] + 1.6 * r * np.cos(a))), int(round(c[1] + 1.6 * r * np.sin(a)))
-            if 0 <= u < w and 0 <= v < h and lab[v, u] > 0:
+            u, v = int(round(c[0] + 1.6 * r * np.cos(a))) - u0, int(round(c[1] + 1.6 * r * np.sin(a))) - v0
+            if 0 <= u < sub.shape[1] and 0 <= v < sub.shape[0] and lab[v, u] > 0:
                 keep[lab[v, u]] = True
-    return keep[lab]
+    out = np.zeros((h, w), bool)
+    out[v0:v1, u0:u1] = keep[lab]
+    return out
 
 
 def detect_holes_image(image, intr: CameraIntrinsics, target: CircleTarget = CircleTarget(), *,
@@ -342,7 +347,18 @@ def _refine(gf, grey, c, intr, target, iterations):
             new.append(project_points([[p[0] / p[2], p[1] / p[2], 1.0]], intr)[0])
         centres = np.array(new)
     T, res = camera_target_pose(centres, intr, target)
-    mask = _board_mask(grey, centres, c[:, 2], float(np.median(i_holes)), float(np.median(i_boards)))
+    # the board region is searched in the projected board's bounding box with a 10 % margin (a fifth of the
+    # work on a 5 MP image); bright background beyond it cannot join the board's component
+    from .geometry import transform_points
+
+    corners = project_points(transform_points(T, target.outline()), intr)
+    pad = 0.1 * max(np.ptp(corners[:, 0]), np.ptp(corners[:, 1])) + 8
+    h, w = grey.shape
+    roi = (int(np.clip(corners[:, 0].min() - pad, 0, w)), int(np.clip(corners[:, 1].min() - pad, 0, h)),
+           int(np.clip(corners[:, 0].max() + pad + 1, 0, w)), int(np.clip(corners[:, 1].max() + pad + 1, 0, h)))
+    if roi[2] - roi[0] < 8 or roi[3] - roi[1] < 8:
+        roi = None
+    mask = _board_mask(grey, centres, c[:, 2], float(np.median(i_holes)), float(np.median(i_boards)), roi)
     return ImageHoles(centres, np.array(sig), np.array(conics), ecs, np.array(rms), np.array(nedge), float(res),
                       T, mask, 0, np.concatenate(exy), np.concatenate(eh))
 

@@ -39,8 +39,8 @@ from .lidar import CloudCircles, LidarScan, LidarSpec, detect_circles_cloud, edg
 from .holes_image import ImageHoles
 from .target import CircleTarget
 
-__all__ = ["PoseObservation", "JointResult", "lidar_observation", "joint_estimate", "refit_without",
-           "quality_checks"]
+__all__ = ["PoseObservation", "JointResult", "lidar_observation", "joint_estimate", "leave_one_out",
+           "refit_without", "quality_checks"]
 
 
 @dataclass(frozen=True)
@@ -549,7 +549,8 @@ def joint_estimate(obs: list, target: CircleTarget, intr: CameraIntrinsics, *, T
         # variance components: each group's stated sigma rescaled by the robust RMS (MAD) of its normalised
         # residuals at a first solution, clipped to [0.33, 3]; then solved again, so the covariance rests on the
         # scatter the data show and not only on the noise model (the plane's from the per-return distances)
-        x0 = least_squares(pb.residuals, x0, **kw).x
+        # (the scatter needs only an approximate first solution: looser tolerances)
+        x0 = least_squares(pb.residuals, x0, **{**kw, "ftol": 1e-6, "xtol": 1e-6}).x
         T_cl, T_lb = pb.transforms(x0)
         pr = pb.parts(x0)
         scales = []
@@ -589,13 +590,91 @@ def joint_estimate(obs: list, target: CircleTarget, intr: CameraIntrinsics, *, T
                         "cost": float(sol.cost), "x": sol.x.copy()})
 
 
+def leave_one_out(obs: list, target: CircleTarget, intr: CameraIntrinsics, res: JointResult, *,
+                  poses=None, loss: str = "soft_l1", f_scale: float = 3.0, iterations: int = 4) -> dict:
+    """For each pose k, the extrinsic fitted to all the *other* poses, by Gauss-Newton steps from the joint
+    solution (the leave-one-pose-out refits of :func:`flexlib.fusion.calibrate_multi`; beyond the thesis).
+
+    The full solution is an excellent start for each reduced problem: a few iteratively reweighted Gauss-Newton
+    steps (the robust loss's weights, the variance components of ``res``) reach its minimum. Each pose's rows
+    depend on the extrinsic and on that pose only, so the normal equations are an arrow matrix, solved by the
+    Schur complement on the extrinsic; the Jacobian blocks are computed once, at the joint solution.
+
+    Parameters
+    ----------
+    obs : list of PoseObservation
+        The poses ``res`` was fitted to (at least two).
+    target : CircleTarget
+        The board.
+    intr : CameraIntrinsics
+        The camera.
+    res : JointResult
+        The joint solution over all of ``obs``.
+    poses : iterable of int, optional
+        Indices (into ``obs``) to leave out in turn; default: all.
+    loss : str
+        Robust loss (as :func:`joint_estimate`).
+    f_scale : float
+        Soft margin of the loss in units of sigma.
+    iterations : int
+        Gauss-Newton steps at most (stops when the step is below 1e-10).
+
+    Returns
+    -------
+    dict
+        Index k -> (4, 4) ``{}^C T_L`` from the poses other than k.
+    """
+    K = len(obs)
+    poses = list(range(K)) if poses is None else [int(k) for k in poses]
+    if K < 2 or any(not (0 <= k < K) for k in poses):
+        raise FusionError(f"leave_out must be in 0..{K - 1} with at least two poses, got {poses!r}")
+    pb = _Problem(obs, target, intr, res.T_cam_lidar, res.T_lidar_target)
+    pb.scales = np.array([res.extra["sigma_scales"][g] for g in _GROUPS])
+    x0 = np.zeros(pb.n)
+    J = pb.jacobian(x0)
+    off = np.cumsum([0] + [sum(s) for s in pb.sizes])
+    masks = [np.concatenate([np.full(n_g, g != "plane") for g, n_g in zip(_GROUPS, sz)]) for sz in pb.sizes]
+    lossf = [_mixed_loss(m, loss) for m in masks]
+    B = [J[off[j]:off[j + 1]][:, np.r_[0:6, 6 + 6 * j:12 + 6 * j]].toarray() for j in range(K)]
+
+    def pose_rows(j, xe, xj):
+        a = pb._pose(np.concatenate([xe, xj])[None], j)
+        return np.concatenate([v[0] * w / s for v, w, s in zip(a, pb.weights[j], pb.scales)])
+
+    out = {}
+    for k in poses:
+        others = [j for j in range(K) if j != k]
+        xe, xp = np.zeros(6), {j: np.zeros(6) for j in others}
+        for _ in range(iterations):
+            S, rhs, keep = np.zeros((6, 6)), np.zeros(6), {}
+            for j in others:
+                r = pose_rows(j, xe, xp[j])
+                w = lossf[j]((r / f_scale) ** 2)[1]
+                w[~masks[j]] = 1.0
+                BW = B[j] * w[:, None]
+                A, g = B[j].T @ BW, BW.T @ r
+                Nej, Njj_inv = A[:6, 6:], np.linalg.inv(A[6:, 6:])
+                S += A[:6, :6] - Nej @ Njj_inv @ Nej.T
+                rhs += g[:6] - Nej @ Njj_inv @ g[6:]
+                keep[j] = (Nej, Njj_inv, g[6:])
+            dxe = -np.linalg.solve(S, rhs)
+            step = np.max(np.abs(dxe))
+            xe = xe + dxe
+            for j, (Nej, Njj_inv, gj) in keep.items():
+                dxj = -Njj_inv @ (gj + Nej.T @ dxe)
+                xp[j] = xp[j] + dxj
+                step = max(step, np.max(np.abs(dxj)))
+            if step < 1e-10:
+                break
+        x = np.zeros(pb.n)
+        x[:6] = xe
+        out[k] = pb.transforms(x)[0]
+    return out
+
+
 def refit_without(obs: list, target: CircleTarget, intr: CameraIntrinsics, res: JointResult, leave_out: int, *,
                   loss: str = "soft_l1", f_scale: float = 3.0, iterations: int = 4):
-    """Extrinsic fitted to all poses but ``leave_out``, by Gauss-Newton steps from the joint solution.
-
-    The leave-one-pose-out refit of :func:`flexlib.fusion.calibrate_multi`: the full solution is an excellent
-    start for the reduced problem, so a few iteratively reweighted Gauss-Newton steps (the robust loss's
-    weights, the variance components of ``res``) reach its minimum; beyond the thesis.
+    """Extrinsic fitted to all poses but ``leave_out`` (one entry of :func:`leave_one_out`; beyond the thesis).
 
     Parameters
     ----------
@@ -614,31 +693,15 @@ def refit_without(obs: list, target: CircleTarget, intr: CameraIntrinsics, res: 
     f_scale : float
         Soft margin of the loss in units of sigma.
     iterations : int
-        Gauss-Newton steps at most (stops when the step is below 1e-10).
+        Gauss-Newton steps at most.
 
     Returns
     -------
     (4, 4) ndarray
         ``{}^C T_L`` from the other poses.
     """
-    if not (0 <= leave_out < len(obs)) or len(obs) < 2:
-        raise FusionError(f"leave_out must be in 0..{len(obs) - 1} with at least two poses, got {leave_out!r}")
-    keep = [k for k in range(len(obs)) if k != leave_out]
-    pb = _Problem([obs[k] for k in keep], target, intr, res.T_cam_lidar, [res.T_lidar_target[k] for k in keep])
-    pb.scales = np.array([res.extra["sigma_scales"][g] for g in _GROUPS])
-    lossf, mask = _mixed_loss(pb.robust_mask(), loss), pb.robust_mask()
-    x = np.zeros(pb.n)
-    J = pb.jacobian(x)                   # the Jacobian barely changes over these small steps: computed once
-    for _ in range(iterations):
-        r = pb.residuals(x)
-        w = lossf((r / f_scale) ** 2)[1]                   # IRLS weights rho'(z)
-        w[~mask] = 1.0
-        JW = J.multiply(w[:, None]).tocsr()
-        dx = -np.linalg.solve((J.T @ JW).toarray(), JW.T @ r)
-        x = x + dx
-        if np.max(np.abs(dx)) < 1e-10:
-            break
-    return pb.transforms(x)[0]
+    return leave_one_out(obs, target, intr, res, poses=[leave_out], loss=loss, f_scale=f_scale,
+                         iterations=iterations)[leave_out]
 
 
 def quality_checks(T_cam_lidar, obs: PoseObservation, intr: CameraIntrinsics, target: CircleTarget) -> dict:
