@@ -220,3 +220,13 @@ def test_reported_covariance_is_honest_on_study_scenes():
     assert np.all(np.isfinite(m2))
     # sum of 8 independent chi2(6) variables: reject an over-confident covariance at the 0.1 % level
     assert m2.sum() < chi2.ppf(0.999, 6 * len(cases)), m2
+
+
+def test_information_bound_separates_what_one_shot_can_and_cannot_tell():
+    from flexlib.fusion.study import information_bound, single_shot_case
+
+    near, far = information_bound("j03"), information_bound("j15")            # 2.5 m and 4 m, 64 beams
+    assert near["bound_ok"] and not far["bound_ok"]
+    assert far["bound_sigma_t_mm"] > 2 * near["bound_sigma_t_mm"]             # the lever arm grows with distance
+    fit = single_shot_case("j03", "joint")
+    assert 0.7 < fit["sigma_t_mm"] / near["bound_sigma_t_mm"] < 1.3           # the fit reaches about the bound

@@ -8,7 +8,8 @@ import numpy as np
 
 from ._validate import FusionError
 
-__all__ = ["study_scene", "single_shot_case", "multi_pose_case", "mahalanobis2", "MULTI_POSE_GROUPS"]
+__all__ = ["study_scene", "single_shot_case", "multi_pose_case", "mahalanobis2", "information_bound",
+           "MULTI_POSE_GROUPS"]
 
 #: scenes with the same rig, lens and LiDAR (64 beams, 1 cm noise): usable together as multi-pose sets
 MULTI_POSE_GROUPS = ("yaw", "tilt", "distance")
@@ -89,6 +90,41 @@ def mahalanobis2(T_est, T_true, covariance) -> float:
     w = Rotation.from_matrix(T_est[:3, :3] @ T_true[:3, :3].T).as_rotvec()
     e = np.r_[w, T_est[:3, 3] - T_true[:3, 3]]
     return float(e @ np.linalg.solve(C, e))
+
+
+def information_bound(case: str, seed: int = 0) -> dict:
+    """What one study shot can tell at best: the Cramer-Rao bound of the extrinsic (beyond the thesis).
+
+    The joint problem's Jacobian is taken at the *true* extrinsic and board pose, with every residual group
+    at its stated sigma (no variance components, no robust weights, no chi-square scaling), so the inverse of
+    ``J^T J`` is the smallest covariance any unbiased estimator can reach from this shot's measurements under
+    that noise model. A shot whose bound's 3 sigma exceeds 10 mm or 0.3 deg cannot give a reliable single-shot
+    result whatever the estimator.
+
+    Parameters
+    ----------
+    case : str
+        Scene name.
+    seed : int
+        Seed of the detection's random draws.
+
+    Returns
+    -------
+    dict
+        ``bound_sigma_t_mm``, ``bound_sigma_r_deg`` (1-sigma, root of the trace as in the report) and
+        ``bound_ok`` (3 sigma within 10 mm and 0.3 deg).
+    """
+    from .calibrate import RELIABLE_R_DEG, RELIABLE_T_M, _observe
+    from .joint import _Problem
+
+    image, scan, intr, target, spec, c = study_scene(case)
+    o = _observe(image, scan, intr, target, spec, seed)
+    pb = _Problem([o], target, intr, np.asarray(c["T_cam_lidar"], float), [np.asarray(c["T_lidar_target"], float)])
+    J = pb.jacobian(np.zeros(pb.n)).toarray()
+    C = np.linalg.inv(J.T @ J)[:6, :6]
+    st, sr = float(np.sqrt(np.trace(C[3:, 3:]))), float(np.degrees(np.sqrt(np.trace(C[:3, :3]))))
+    return dict(bound_sigma_t_mm=st * 1000, bound_sigma_r_deg=sr,
+                bound_ok=bool(3 * st <= RELIABLE_T_M and 3 * sr <= RELIABLE_R_DEG))
 
 
 def single_shot_case(case: str, method: str) -> dict:
