@@ -35,3 +35,5 @@ __all__ = [
     "ColourSegmenter", "Detection", "MaskRCNNSegmenter", "Segmenter",
     "CircleTarget", "pattern_residual", "sort_anticlockwise",
 ]
+from .real import *  # noqa: E402,F401,F403  -- real public recordings (flexlib.fusion.real), beyond the thesis
+__all__ += real.__all__  # noqa: F405
