@@ -35,5 +35,4 @@ __all__ = [
     "ColourSegmenter", "Detection", "MaskRCNNSegmenter", "Segmenter",
     "CircleTarget", "pattern_residual", "sort_anticlockwise",
 ]
-from .real import *  # noqa: E402,F401,F403  -- real public recordings (flexlib.fusion.real), beyond the thesis
-__all__ += real.__all__  # noqa: F405
+from . import real  # noqa: E402  -- real public recordings (``fl.fusion.real``), beyond the thesis

@@ -385,7 +385,8 @@ class _Problem:
                 "X_holes": np.column_stack([o.image.edge_xy, np.ones(len(o.image.edge_xy))]),
                 "X_outline": np.column_stack([oxy, np.ones(len(oxy))]),
                 "outline_side": (np.zeros(0, int) if not len(oxy) else np.asarray(o.image.outline_side, int)),
-                "outline_sigma_px": float(max(getattr(o.image, "outline_sigma_px", None) or 0.0, 0.1))})
+                "outline_sigma_px": float(max(np.nan_to_num(getattr(o.image, "outline_sigma_px", None) or 0.0),
+                                              0.1))})
         self.scales = np.ones(len(_GROUPS))
         self.sizes = [[a.shape[1] for a in self._pose(np.zeros((1, 12)), k)] for k in range(len(obs))]
         # row weights: points that share one quantisation error weigh together as one

@@ -841,7 +841,13 @@ def _plane_fit(returns, stated_m: float):
     """Refit the board plane on its material returns (seeded RANSAC + least squares, Sec. F.2.2)."""
     from .plane import fit_plane_ransac, plane_threshold as _thr
 
+    need = {"region", "x_b_m", "y_b_m", "normal_offset_m", "ring", "elevation_deg"}
+    if not hasattr(returns, "columns") or not need <= set(returns.columns):
+        raise FusionError(f"returns must be the DataFrame of board_returns (columns {sorted(need)}), got "
+                          f"{type(returns).__name__}")
     mat = returns[returns.region == "board"]
+    if len(mat) < 3:
+        raise FusionError(f"returns holds {len(mat)} board-material return(s); a plane needs at least 3")
     return mat, fit_plane_ransac(np.column_stack([mat.x_b_m, mat.y_b_m, mat.normal_offset_m]),
                                  _thr(stated_m), seed=0)
 
