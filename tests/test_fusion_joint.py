@@ -230,3 +230,15 @@ def test_information_bound_separates_what_one_shot_can_and_cannot_tell():
     assert far["bound_sigma_t_mm"] > 2 * near["bound_sigma_t_mm"]             # the lever arm grows with distance
     fit = single_shot_case("j03", "joint")
     assert 0.7 < fit["sigma_t_mm"] / near["bound_sigma_t_mm"] < 1.3           # the fit reaches about the bound
+
+
+def test_calibrate_multi_is_byte_repeatable_and_reports_every_pose():
+    scenes = [study_scene(k) for k in ("j02", "j04", "j06")]
+    intr, target, spec = scenes[0][2], scenes[0][3], scenes[0][4]
+    images = [s[0] for s in scenes] + [np.full_like(scenes[0][0], 128)]       # pose 3: no target in view
+    clouds = [s[1] for s in scenes] + [scenes[0][1]]
+    T1, r1 = fu.calibrate_multi(images, clouds, intr, target, lidar_spec=spec, seed=5)
+    T2, r2 = fu.calibrate_multi(images, clouds, intr, target, lidar_spec=spec, seed=5)
+    assert T1.tobytes() == T2.tobytes() and r1.covariance.tobytes() == r2.covariance.tobytes()
+    assert 3 in r1.left_out and "target not found" in r1.left_out[3] and r1.used == (0, 1, 2)
+    assert set(r1.lopo_residual_px) == {0, 1, 2}
