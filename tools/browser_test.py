@@ -109,15 +109,46 @@ def shot(driver, name: str) -> Path:
     return path
 
 
-def click_menu(driver, menu: str, item: str) -> None:
+def click_menu(driver, menu: str, items, timeout: float = 120.0) -> None:
+    """Open ``menu`` and click the first *enabled* entry whose label is one of ``items``.
+
+    JupyterLab greys out (and may relabel: "Run All Cells" / "Run All") the notebook entries until the notebook
+    panel is active and its kernel is ready, so the menu is reopened until the entry is enabled."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    items = (items,) if isinstance(items, str) else tuple(items)
+    deadline = time.time() + timeout
+    seen = []
+    while time.time() < deadline:
+        bar = wait_for(driver, lambda d: [e for e in d.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel")
+                                          if e.text.strip() == menu], 60, f"the '{menu}' menu")
+        bar[0].click()
+        time.sleep(0.5)
+        entries = driver.find_elements(By.CSS_SELECTOR, ".lm-Menu-item")
+        seen = [e.text.strip().split("\n")[0] for e in entries]
+        for e in entries:
+            label = e.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
+            if label and label[0].text.strip() in items and "lm-mod-disabled" not in (e.get_attribute("class") or ""):
+                label[0].click()
+                return
+        driver.find_element(By.TAG_NAME, "body").send_keys(Keys.ESCAPE)
+        focus_notebook(driver)
+        time.sleep(2)
+    raise BrowserTestError(f"timed out after {timeout:.0f} s waiting for an enabled menu item "
+                           f"'{menu} > {' / '.join(items)}' (menu showed: {seen})")
+
+
+def focus_notebook(driver) -> None:
+    """Make the notebook the active panel, as a user's click into it does."""
     from selenium.webdriver.common.by import By
 
-    bar = wait_for(driver, lambda d: [e for e in d.find_elements(By.CSS_SELECTOR, ".lm-MenuBar-itemLabel")
-                                      if e.text.strip() == menu], 60, f"the '{menu}' menu")
-    bar[0].click()
-    entry = wait_for(driver, lambda d: [e for e in d.find_elements(By.CSS_SELECTOR, ".lm-Menu-itemLabel")
-                                        if e.text.strip() == item], 30, f"the menu item '{menu} > {item}'")
-    entry[0].click()
+    cells = driver.find_elements(By.CSS_SELECTOR, ".jp-NotebookPanel .jp-Cell")
+    if cells:
+        try:
+            cells[0].click()
+        except Exception:                      # covered by a toast or a dialog: the next round retries
+            pass
 
 
 def dismiss_dialogs(driver) -> None:
@@ -131,6 +162,18 @@ def dismiss_dialogs(driver) -> None:
         buttons = dialog.find_elements(By.CSS_SELECTOR, ".jp-Dialog-footer button.jp-mod-reject")
         (buttons or dialog.find_elements(By.CSS_SELECTOR, ".jp-Dialog-footer button"))[0].click()
         time.sleep(1)
+
+
+def dismiss_toasts(driver) -> None:
+    """Answer "No" to JupyterLab's news notification (a toast that can cover the notebook)."""
+    from selenium.webdriver.common.by import By
+
+    for b in driver.find_elements(By.CSS_SELECTOR, ".Toastify button, .jp-toast-button"):
+        if b.text.strip() in ("No", "Dismiss"):
+            try:
+                b.click()
+            except Exception:
+                pass
 
 
 JS_BUSY = """
@@ -167,8 +210,10 @@ def run(driver, port: int, token: str) -> dict:
              d.find_elements(By.CSS_SELECTOR, ".jp-Notebook-ExecutionIndicator[data-status='idle']"),
              120, "the kernel to start")
     dismiss_dialogs(driver)
+    dismiss_toasts(driver)
+    focus_notebook(driver)
     n_code = len(driver.find_elements(By.CSS_SELECTOR, ".jp-Notebook .jp-CodeCell"))
-    click_menu(driver, "Run", "Run All Cells")
+    click_menu(driver, "Run", ("Run All Cells", "Run All"))
     started = time.time()
     wait_for(driver, lambda d: d.execute_script(JS_EXECUTED) >= n_code and d.execute_script(JS_BUSY) == 0,
              RUN_TIMEOUT_S, f"all {n_code} code cells to finish")

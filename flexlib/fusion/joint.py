@@ -21,7 +21,7 @@ its 1-sigma, in one weighted least-squares problem with a robust (soft-L1) loss 
 Variance components: each group's sigma is rescaled by the robust (MAD) scatter of its residuals, and inflated by
 ``sqrt((1 + rho) / (1 - rho))`` for the lag-1 correlation rho of neighbouring residuals; the covariance
 ``(J^T J)^{-1}`` then gives the 1-sigma of the extrinsic (``translation_sigma_m``, ``rotation_sigma_deg``), and
-on the study scenes the error normalised by it follows chi-square with 6 degrees of freedom (notebook F, Sec. 10).
+on the study scenes the error normalised by it follows chi-square with 6 degrees of freedom (notebook F, Sec. 9).
 Quality measures that do not reuse the fitted correspondences: LiDAR board returns projected into the image must
 fall in the image's board mask, and the rays that pass through the holes must land inside the image's hole
 outlines; for several poses, leave-one-pose-out reprojection residuals (:func:`refit_without`).
