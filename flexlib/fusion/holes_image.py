@@ -24,6 +24,7 @@ import numpy as np
 
 from ._validate import FusionError, positive
 from .camera import CameraIntrinsics, check_image, project_points, reprojection_error
+from .geometry import transform_points
 from .image_target import _grey, camera_target_pose
 from .target import CircleTarget, sort_anticlockwise
 
@@ -349,8 +350,6 @@ def _refine(gf, grey, c, intr, target, iterations):
     T, res = camera_target_pose(centres, intr, target)
     # the board region is searched in the projected board's bounding box with a 10 % margin (a fifth of the
     # work on a 5 MP image); bright background beyond it cannot join the board's component
-    from .geometry import transform_points
-
     corners = project_points(transform_points(T, target.outline()), intr)
     pad = 0.1 * max(np.ptp(corners[:, 0]), np.ptp(corners[:, 1])) + 8
     h, w = grey.shape

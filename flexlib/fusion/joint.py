@@ -35,7 +35,7 @@ import numpy as np
 from ._validate import FusionError
 from .camera import CameraIntrinsics, project_points
 from .geometry import compose, invert_transform, make_transform, rigid_transform_svd, transform_points
-from .lidar import CloudCircles, LidarScan, LidarSpec, detect_circles_cloud, edge_points
+from .lidar import CloudCircles, LidarScan, LidarSpec, detect_circles_cloud
 from .holes_image import ImageHoles
 from .target import CircleTarget
 
@@ -99,27 +99,11 @@ class PoseObservation:
     border_shared: np.ndarray = None  # (G,) the same for the outline points
 
 
-def _rodrigues(w):
-    th = np.linalg.norm(w)
-    if th < 1e-12:
-        K = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-        return np.eye(3) + K
-    k = w / th
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+def _rotations(w):
+    """Rotation matrices (B, 3, 3) of rotation vectors (B, 3) (scipy's ``Rotation.from_rotvec``)."""
+    from scipy.spatial.transform import Rotation
 
-
-def _rodrigues_batch(w):
-    """Rotation matrices (B, 3, 3) of rotation vectors (B, 3) (Rodrigues' formula, first order below 1e-12)."""
-    th = np.linalg.norm(w, axis=1)
-    small = th < 1e-12
-    k = w / np.where(small, 1.0, th)[:, None]
-    K = np.zeros((len(w), 3, 3))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
-    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
-    s = np.where(small, th, np.sin(th))[:, None, None]
-    c = np.where(small, 0.0, 1 - np.cos(th))[:, None, None]
-    return np.eye(3)[None] + s * K + c * (K @ K)
+    return Rotation.from_rotvec(np.asarray(w, float).reshape(-1, 3)).as_matrix()
 
 
 #: floor of an edge point's 1-sigma (m): ray-cast mesh facets, the mid-gap ray approximation
@@ -183,7 +167,6 @@ def lidar_observation(scan: LidarScan, target: CircleTarget, image: ImageHoles, 
     div = spec.beam_divergence_rad if spec is not None else 0.0
     plane_thr = max(3 * sigma_r, 0.01) + target.thickness
     step = 2 * np.pi / scan.n_columns
-    d_typ = float(np.median(np.linalg.norm(scan.xyz, axis=1)))
     circ_thr = max(0.015, 3 * np.sqrt((step * 4.0) ** 2 / 12 + sigma_r ** 2))
     cc = detect_circles_cloud(scan, target, plane_threshold=plane_thr, circle_threshold=circ_thr, seed=seed,
                               jump=max(0.1, 6 * sigma_r))
@@ -401,21 +384,26 @@ class _Problem:
 
     def _pose(self, xk, k):
         """Group residuals of pose k for parameter rows ``xk`` (B, 12) = (extrinsic 6, pose k 6)."""
-        Rcl = _rodrigues_batch(xk[:, :3]) @ self.T_cl0[:3, :3]
+        Rcl = _rotations(xk[:, :3]) @ self.T_cl0[:3, :3]
         tcl = self.T_cl0[:3, 3] + xk[:, 3:6]
-        Rlb = _rodrigues_batch(xk[:, 6:9]) @ self.T_lb0[k][:3, :3]
+        Rlb = _rotations(xk[:, 6:9]) @ self.T_lb0[k][:3, :3]
         tlb = self.T_lb0[k][:3, 3] + xk[:, 9:12]
         return _pose_residuals(Rcl, tcl, Rlb, tlb, self.obs[k], self.g, self.cache[k])
 
     def _xk(self, x, k):
         return np.concatenate([x[:6], x[6 + 6 * k:12 + 6 * k]])
 
+    def pose_rows(self, xk, k):
+        """Weighted, scaled residual rows (B, m_k) of pose k for parameter rows ``xk`` (B, 12)."""
+        return np.concatenate([a * w / s for a, w, s in zip(self._pose(xk, k), self.weights[k], self.scales)],
+                              axis=1)
+
+    def pose_mask(self, k):
+        """True for the rows of pose k under the robust loss (all but the plane's 4 square-root rows)."""
+        return np.concatenate([np.full(n_g, g != "plane") for g, n_g in zip(_GROUPS, self.sizes[k])])
+
     def residuals(self, x):
-        out = []
-        for k in range(len(self.obs)):
-            out += [a[0] * w / s for a, w, s in zip(self._pose(self._xk(x, k)[None], k), self.weights[k],
-                                                     self.scales)]
-        return np.concatenate(out)
+        return np.concatenate([self.pose_rows(self._xk(x, k)[None], k)[0] for k in range(len(self.obs))])
 
     def parts(self, x):
         """Per pose, the group residuals (stated-sigma units, unscaled) at ``x``."""
@@ -429,8 +417,7 @@ class _Problem:
         E = np.eye(12) * self.H
         for k in range(len(self.obs)):
             xk = self._xk(x, k)
-            f = np.concatenate([a * w / s for a, w, s in zip(self._pose(np.vstack([xk + E, xk - E]), k),
-                                                              self.weights[k], self.scales)], axis=1)
+            f = self.pose_rows(np.vstack([xk + E, xk - E]), k)
             vals.append(((f[:12] - f[12:]) / (2 * self.H)).T)
             cols.append(np.broadcast_to(np.r_[np.arange(6), 6 + 6 * k + np.arange(6)], vals[-1].shape))
             m0 += f.shape[1]
@@ -438,17 +425,13 @@ class _Problem:
         return csr_matrix((v.ravel(), c.ravel(), np.arange(0, v.size + 1, 12)), shape=(m0, self.n))
 
     def robust_mask(self):
-        """True for the rows under the robust loss (all but the plane's 4 square-root rows per pose)."""
-        m = []
-        for sz in self.sizes:
-            for g, n_g in zip(_GROUPS, sz):
-                m.append(np.full(n_g, g != "plane"))
-        return np.concatenate(m)
+        """True for the rows under the robust loss, all poses."""
+        return np.concatenate([self.pose_mask(k) for k in range(len(self.obs))])
 
     def transforms(self, x):
-        R_cl = _rodrigues(x[:3]) @ self.T_cl0[:3, :3]
-        T_cl = make_transform(R_cl, self.T_cl0[:3, 3] + x[3:6])
-        T_lb = [make_transform(_rodrigues(x[6 + 6 * k:9 + 6 * k]) @ T0[:3, :3], T0[:3, 3] + x[9 + 6 * k:12 + 6 * k])
+        R = _rotations(x.reshape(-1, 3)[0::2])                 # rotation vectors: x[0:3], x[6:9], x[12:15], ...
+        T_cl = make_transform(R[0] @ self.T_cl0[:3, :3], self.T_cl0[:3, 3] + x[3:6])
+        T_lb = [make_transform(R[k + 1] @ T0[:3, :3], T0[:3, 3] + x[9 + 6 * k:12 + 6 * k])
                 for k, T0 in enumerate(self.T_lb0)]
         return T_cl, T_lb
 
@@ -634,13 +617,9 @@ def leave_one_out(obs: list, target: CircleTarget, intr: CameraIntrinsics, res: 
     x0 = np.zeros(pb.n)
     J = pb.jacobian(x0)
     off = np.cumsum([0] + [sum(s) for s in pb.sizes])
-    masks = [np.concatenate([np.full(n_g, g != "plane") for g, n_g in zip(_GROUPS, sz)]) for sz in pb.sizes]
+    masks = [pb.pose_mask(j) for j in range(K)]
     lossf = [_mixed_loss(m, loss) for m in masks]
     B = [J[off[j]:off[j + 1]][:, np.r_[0:6, 6 + 6 * j:12 + 6 * j]].toarray() for j in range(K)]
-
-    def pose_rows(j, xe, xj):
-        a = pb._pose(np.concatenate([xe, xj])[None], j)
-        return np.concatenate([v[0] * w / s for v, w, s in zip(a, pb.weights[j], pb.scales)])
 
     out = {}
     for k in poses:
@@ -649,7 +628,7 @@ def leave_one_out(obs: list, target: CircleTarget, intr: CameraIntrinsics, res: 
         for _ in range(iterations):
             S, rhs, keep = np.zeros((6, 6)), np.zeros(6), {}
             for j in others:
-                r = pose_rows(j, xe, xp[j])
+                r = pb.pose_rows(np.concatenate([xe, xp[j]])[None], j)[0]
                 w = lossf[j]((r / f_scale) ** 2)[1]
                 w[~masks[j]] = 1.0
                 BW = B[j] * w[:, None]
