@@ -220,7 +220,9 @@ def _write_entry(path: Path, key: str, case: dict, outcome: dict, version: str) 
              "result": outcome["result"]}
     entry["checksum"] = _entry_checksum(entry)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(json.dumps(entry, sort_keys=True, allow_nan=True))
+    # keys in the order the case function gave them (the checksum is order-free): a table assembled from the
+    # cache then has the same columns, in the same order, as one computed afresh
+    tmp.write_text(json.dumps(entry, allow_nan=True))
     os.replace(tmp, path)  # atomic: a crash never leaves half an entry under the real name
 
 

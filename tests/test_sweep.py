@@ -187,3 +187,16 @@ def test_cli_cluster_matches_in_process(tmp_path, monkeypatch):
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
+
+
+def _unsorted_keys(x: float) -> dict:
+    return {"z_last_alphabetically": x, "a_first_alphabetically": -x, "m": 2 * x}
+
+
+def test_columns_are_in_the_same_order_computed_and_from_cache(tmp_path):
+    cases = [{"x": 1.0}, {"x": 2.0}]
+    fresh = run_sweep(_unsorted_keys, cases, scheduler="synchronous", cache_dir=tmp_path, progress=False)
+    cached = run_sweep(_unsorted_keys, cases, scheduler="synchronous", cache_dir=tmp_path, progress=False)
+    assert cached.attrs["n_cached"] == 2
+    assert list(fresh.columns) == list(cached.columns)
+    assert list(fresh.columns).index("z_last_alphabetically") < list(fresh.columns).index("a_first_alphabetically")
