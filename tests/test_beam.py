@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 import sympy as sp
 
 import flexlib as fl
@@ -110,9 +111,29 @@ def test_tip_body_lowers_frequency_and_matches_rayleigh(beam):
 
 
 def test_eigenfrequencies_match_independent_fe(beam):
+    """The continuous eigenfrequencies against an independent cubic-Hermite FE model.
+
+    Error estimate: the FE (Rayleigh-Ritz) frequency is an upper bound that converges as O(h^4) (eigenvalue error
+    O(h^(2(p-1))) for cubic elements), so halving h divides the error by ~16. Rounding in the generalised
+    eigen-solve perturbs lambda_1 relatively by at most ~eps * lambda_max / lambda_1 (half that in f). The ordering
+    FE >= exact is only a test where the discretisation error exceeds that bound: on 4 and 8 elements it does by
+    >= 20x; on 40 elements mode 1's discretisation error (~1e-11) is below rounding (bound ~6e-7), so there the
+    test is agreement within the extrapolated discretisation error plus the rounding bound.
+    """
     fem = pytest.importorskip("flexlib.fem")
+    eps = np.finfo(float).eps
     for M, J in [(0.0, 0.0), (2.5, 0.0), (4.5, 0.02)]:
-        fe = fem.Cantilever(beam.length, beam.EI, beam.mass_per_length, 40, tip_mass=M, tip_inertia=J)
-        np.testing.assert_allclose(beam.eigenfrequencies_hz(3, M, J), fe.eigenfrequencies_hz(3), rtol=1e-5)
-        # (40 Hermite elements still carry ~1e-6 discretisation error in mode 3; FE converges from above)
-        assert np.all(fe.eigenfrequencies_hz(3) >= beam.eigenfrequencies_hz(3, M, J) * (1 - 1e-12))
+        exact = beam.eigenfrequencies_hz(3, M, J)   # roots to xtol 1e-13 on beta L: relative ~1e-13
+        err, bound = {}, {}
+        for ne in (4, 8, 40):
+            fe = fem.Cantilever(beam.length, beam.EI, beam.mass_per_length, ne, tip_mass=M, tip_inertia=J)
+            K, Mm = fe.matrices()
+            lam = scipy.linalg.eigh(K, Mm, eigvals_only=True)
+            err[ne] = fe.eigenfrequencies_hz(3) / exact - 1.0
+            bound[ne] = 0.5 * eps * lam[-1] / lam[0] + 1e-12
+        for ne in (4, 8):                            # Rayleigh-Ritz upper bound, resolved beyond rounding
+            assert np.all(err[ne] > 10 * bound[ne]), (M, J, ne, err[ne], bound[ne])
+        ratio = err[4] / err[8]                      # O(h^4): asymptotic ratio 16
+        assert np.all((ratio > 12) & (ratio < 17)), (M, J, ratio)
+        # 40 elements: discretisation error extrapolated from 8 elements (x (8/40)^4, with 50 % margin) + rounding
+        np.testing.assert_array_less(np.abs(err[40]), 1.5 * err[8] * (8 / 40) ** 4 + bound[40])
