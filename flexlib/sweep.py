@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .config import cache_dir as _cache_root
 from .config import repo_root
@@ -189,10 +190,16 @@ def demo_case(x: float, *, fail: bool = False, marker: str | None = None, sleep_
 
 
 def _run_one(fn: Callable, case: dict) -> dict:
-    """Evaluate one case; never raises (the exception becomes ``ok=False`` with its text)."""
+    """Evaluate one case; never raises (the exception becomes ``ok=False`` with its text).
+
+    The case runs with one BLAS/OpenMP thread wherever it runs (a Dask worker's nanny sets the same through
+    ``OPENBLAS_NUM_THREADS=1``; an in-process run or a worker without a nanny would otherwise use every core), so a
+    threaded reduction cannot make the in-process and the distributed result differ.
+    """
     t0 = time.perf_counter()
     try:
-        result = fn(**case)
+        with threadpool_limits(limits=1):
+            result = fn(**case)
         if not isinstance(result, Mapping):
             raise TypeError(f"sweep function {_fn_name(fn)} must return a dict, got {type(result).__name__}")
         result = _plain(dict(result))

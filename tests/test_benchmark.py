@@ -148,7 +148,12 @@ def test_metrics_on_a_synthetic_trace():
 
 
 def test_grid_on_a_real_local_cluster(tmp_path):
-    """A small grid through a LocalCluster on 127.0.0.1 equals the in-process grid (and is cached)."""
+    """A small grid through a LocalCluster on 127.0.0.1 equals the in-process grid bit for bit (and is cached).
+
+    Equality holds by construction: both run the same ``_run_one`` with one BLAS thread, and the compiled kernels
+    use IEEE arithmetic (``codegen.FASTMATH``), so a worker that loads the numba disk cache and a process that has
+    just compiled compute the same bits (with fast-math reassociation they did not: issue 16).
+    """
     kw = dict(controllers=["pd", "ct"], tasks=["tip_impulse"], payloads=[1.0], configs=["D_start"],
               cache_dir=tmp_path, progress=False)
     dist = B.run_grid(scheduler=None, n_workers=1, name="g1", **kw)

@@ -326,9 +326,13 @@ def load_generated(n_links: int, n_modes: int, regenerate: bool = False):
 
 _COMPILED: dict = {}
 
-#: numba flags of the compiled kernels: fast floating point except the no-NaN/no-inf assumptions, which would
-#: let LLVM delete the divergence checks of the kernels.
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+#: numba flags of the compiled kernels: IEEE arithmetic but for the sign of zero. No no-NaN/no-inf assumptions
+#: (LLVM would delete the kernels' divergence checks), and no reassociation, FMA contraction, reciprocal or
+#: approximate-function rewrites: with those the rounding depends on how LLVM inlined and combined the callees,
+#: which differs between a fresh compile and a disk-cache load, so the same benchmark case gave different last
+#: bits in a Dask worker and in the process that had compiled (issue 16). With these flags the arithmetic is the
+#: source's whatever the compile context, so equal inputs give equal bits on one machine.
+FASTMATH = {"nsz"}
 
 
 def compile_module(mod):
