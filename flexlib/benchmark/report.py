@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["FULL_GRID", "FAST_GRID", "ROBUST_GRID", "TABLE_NAME", "results_path", "notebook_grid", "figures",
-           "best_and_worst", "summary"]
+           "best_and_worst", "summary", "unstable_cases"]
 
 FULL_GRID = {"controllers": ["pd", "cascade", "cascade_comp", "zv", "zvd", "ct", "lqr", "composite"],
              "tasks": ["joint_large", "cart_short", "tip_impulse", "circle"],
@@ -83,6 +83,52 @@ def summary(df):
     """
     ok = df[df["ok"] & df["stable"].astype(bool)]
     return ok.groupby(["task", "controller"])[list(HEAT_METRICS)].median().reset_index()
+
+
+def unstable_cases(df, refine: int = 4):
+    """The cases that did not stay bounded, each re-run with a finer plant integration to say who is at fault.
+
+    A case is re-run with the plant's RK4 sub-steps multiplied by ``refine`` (same controller, same 1 kHz sampling
+    and hold). If it is still unbounded, the sampled-data closed loop itself is unstable: the *controller* is at
+    fault. If it then stays bounded, the instability was numerical: the *integrator* is at fault.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Results table (:func:`flexlib.benchmark.run_grid` or the saved CSV).
+    refine : int
+        Factor (>= 2) on the plant's sub-steps in the re-run.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per unstable (or failed) case: controller, task, payload_kg, config, truth, ``error`` (a failed
+        case's message), ``stable_refined`` (bounded in the re-run) and ``fault`` (``"controller"``,
+        ``"integrator"`` or ``"error"`` for a case that raised). Beyond the thesis.
+    """
+    import pandas as pd
+
+    from .runner import simulate_case
+
+    if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 2:
+        raise ValueError(f"refine must be an integer >= 2, got {refine!r}")
+    bad = df[~(df["ok"].astype(bool) & df["stable"].fillna(False).astype(bool))]
+    rows = []
+    for _, row in bad.iterrows():
+        truth = row["truth"] if isinstance(row.get("truth"), str) else "nominal"
+        rec = {k: row[k] for k in ("controller", "task", "payload_kg", "config")}
+        rec["truth"] = truth
+        rec["error"] = row["error"] if isinstance(row.get("error"), str) else ""
+        if not bool(row["ok"]):
+            rec.update(stable_refined=False, fault="error")
+        else:
+            sim = simulate_case(row["controller"], row["task"], float(row["payload_kg"]), row["config"],
+                                truth=truth, substep_factor=int(refine))
+            rec["stable_refined"] = bool(sim["stable"])
+            rec["fault"] = "integrator" if sim["stable"] else "controller"
+        rows.append(rec)
+    cols = ["controller", "task", "payload_kg", "config", "truth", "error", "stable_refined", "fault"]
+    return pd.DataFrame(rows, columns=cols)
 
 
 def best_and_worst(df, task: str | None = None):

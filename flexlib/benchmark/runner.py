@@ -83,7 +83,8 @@ def _resolve(controller, task, payload_kg, config):
     return factory, task, p, q0
 
 
-def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts: float = 1e-3):
+def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts: float = 1e-3,
+                  substep_factor: int = 1):
     """Set up and run one closed loop; returns the raw run and what the metrics need (Beyond the thesis).
 
     Parameters
@@ -100,6 +101,9 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
         Truth variant (:data:`TRUTHS`).
     Ts : float
         Control period, s.
+    substep_factor : int
+        Factor (>= 1) on the RK4 sub-steps of the held sample: an integrator check (the sampled controller and
+        its period are unchanged, only the plant's integration gets finer).
 
     Returns
     -------
@@ -115,6 +119,8 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     from ..amm import AssumedModesModel
 
     factory, task, payload, q0 = _resolve(controller, task, payload_kg, config)
+    if isinstance(substep_factor, bool) or not isinstance(substep_factor, (int, np.integer)) or substep_factor < 1:
+        raise ValueError(f"substep_factor must be an integer >= 1, got {substep_factor!r}")
     if truth not in TRUTHS:
         raise ValueError(f"truth must be one of {sorted(TRUTHS)}, got {truth!r}")
     ei, n_modes_truth, design_payload = TRUTHS[truth]
@@ -147,7 +153,7 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     # RK4 is stable for |lambda h| < 2.8 on the imaginary axis: sub-step the held sample so that the truth's stiffest
     # mode keeps omega h <= 2 (2 modes/link: one step at 1 ms; 3 modes/link: the 531 Hz mode needs two).
     omega_max = max(float(np.max(np.asarray(md.omega, float)[:truth_model.n_modes])) for md in truth_model.modes)
-    substeps = max(1, int(np.ceil(omega_max * Ts / 2.0)))
+    substeps = max(1, int(np.ceil(omega_max * Ts / 2.0))) * int(substep_factor)
     out["substeps"] = substeps
     try:
         with np.errstate(all="ignore"):
