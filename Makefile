@@ -1,6 +1,8 @@
 # The workbook's commands. Every target first creates .venv and installs everything (tools/setup.sh).
 #   make figures   regenerate every figure, table and figures/REPRODUCTION.md (executes all notebooks)
 #   make test      unit tests + doctests + every notebook under nbval (fast mode)
+#   make verify    compare the last make figures (run first if none) with the committed tables (tolerances in
+#                  tools/verify_tolerances.toml); prints a reproduction report, exits 1 on a change beyond tolerance
 #   make lab       JupyterLab on the notebooks (PORT=8888 by default; works as root and as a user)
 #   make browser-test  headless Chromium drives a real JupyterLab through the Paper C explorer
 #   make benchmark the controller benchmark grid on Dask (results + figures under figures/A/)
@@ -12,16 +14,23 @@ PY    := .venv/bin/python
 STAMP := .venv/.installed
 NOTEBOOKS := $(filter-out %.part1.ipynb %.part2.ipynb,$(wildcard notebooks/*.ipynb))
 
-.PHONY: setup figures test unit lab browser-test benchmark data bench strip clean
+.PHONY: setup figures verify test unit lab browser-test benchmark data bench strip clean
 
 setup: $(STAMP)
 
 $(STAMP): environment.txt pyproject.toml tools/setup.sh
 	bash tools/setup.sh
 
+# build/figures.stamp (mtime = start of the run) exists only after a complete run; make verify reads it.
 figures: $(STAMP)
+	@mkdir -p build && rm -f build/figures.stamp && touch build/figures.started
 	$(PY) tools/run_notebooks.py $(NOTEBOOKS)
 	$(PY) tools/aggregate_scorecard.py
+	@cp -p build/figures.started build/figures.stamp
+
+verify: $(STAMP)
+	@[ -f build/figures.stamp ] || $(MAKE) figures
+	$(PY) tools/verify_figures.py
 
 test: $(STAMP)
 	FLEXLIB_FAST=1 FLEXLIB_FIGURES_DIR=$(CURDIR)/build/test-figures MPLBACKEND=Agg \
