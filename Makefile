@@ -47,7 +47,7 @@ browser-test: $(STAMP)
 	$(PY) tools/browser_test.py
 
 benchmark: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m flexlib.benchmark
+	MPLBACKEND=Agg $(PY) -m flexlib.studies.benchmark
 
 data: $(STAMP)
 	$(PY) -m flexlib.virtual_lab

@@ -17,7 +17,7 @@ import numpy as np
 
 import flexlib as fl
 from _timing import best_of
-from flexlib.amm import symbolic
+from flexlib.models.amm import symbolic
 
 
 def arm_n(n_links: int):
@@ -32,7 +32,7 @@ def arm_n(n_links: int):
 
 def _plain_rhs(model):
     """Baseline: generated code as plain Python + numpy.linalg.solve."""
-    gen = model._gen
+    gen = model.generated
     N = model.N
     M, c, g = np.empty((N, N)), np.empty(N), np.empty(N)
 
@@ -54,7 +54,7 @@ def main(compiled_scaling: bool = False):
     model.simulate(0.01, y0, energies=False)
     print(f"  build + first compiled run: {time.perf_counter() - t0:.2f} s")
     N = model.N
-    fast = model._jit
+    fast = model.kernels
     out, tau = np.empty(2 * N), np.zeros(N)
     plain = _plain_rhs(model)
     np.testing.assert_allclose(plain(0, y0), model.rhs(0, y0), rtol=1e-10, atol=1e-9)

@@ -7,7 +7,7 @@ import time
 
 import flexlib as fl
 from _timing import best_of as _time
-from flexlib.lpm import LumpedBeam
+from flexlib.models.lpm import LumpedBeam
 
 
 def main():

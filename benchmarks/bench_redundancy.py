@@ -14,7 +14,7 @@ import numpy as np
 
 import flexlib as fl
 from _timing import best_of
-from flexlib import redundancy as R
+from flexlib.control import redundancy as R
 
 
 def main(full_study: bool = True) -> dict:

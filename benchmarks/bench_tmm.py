@@ -7,7 +7,7 @@ in the same run, plus the time of the whole comparison (the issue's 60 s budget)
 import time
 
 from _timing import best_of as _time
-from flexlib import comparison as cmp
+from flexlib.studies import comparison as cmp
 
 
 def main():

@@ -83,7 +83,7 @@ def paper_b_beam():
     >>> round(b.section.second_moment, 12), round(b.EI, 1), round(b.mass, 3)
     (7.3365e-08, 5062.2, 1.904)
     """
-    from .beam import Beam, HollowRect
+    from flexlib.models.beam import Beam, HollowRect
 
     return Beam(length=2.32, section=HollowRect(width=0.04, height=0.04, wall=0.002), density=2700.0,
                 youngs_modulus=69e9)

@@ -4,8 +4,8 @@ import pytest
 import sympy as sp
 
 import flexlib as fl
-from flexlib.amm import symbolic
-from flexlib.amm.numeric import numeric_mcg
+from flexlib.models.amm import symbolic
+from flexlib.models.amm.numeric import numeric_mcg
 
 
 @pytest.fixture(scope="module")
@@ -266,7 +266,7 @@ def test_numba_backend_matches_python(arm):
 
 
 # ------------------------------------------------------------------ analysis helpers, FE cross-check
-from flexlib.amm import analysis, fe_arm  # noqa: E402
+from flexlib.models.amm import analysis, fe_arm  # noqa: E402
 
 
 def test_spectrum_bins_and_peaks():

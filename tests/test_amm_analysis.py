@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlib.amm import analysis
+from flexlib.models.amm import analysis
 
 
 def test_spectrum_bins_follow_the_thesis_nextpow2():

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib.amm.codegen import UNROLL_MAX_N
-from flexlib.amm.numeric import numeric_mcg
+from flexlib.models.amm.codegen import UNROLL_MAX_N
+from flexlib.models.amm.numeric import numeric_mcg
 
 
 def _arm(n_links):

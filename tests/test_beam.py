@@ -7,7 +7,7 @@ import scipy.linalg
 import sympy as sp
 
 import flexlib as fl
-from flexlib.beam import Beam, HollowRect, clamped_free_lambdas
+from flexlib.models.beam import Beam, HollowRect, clamped_free_lambdas
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 import numpy as np
 import scipy.linalg as sl
 
-from flexlib import comparison as cmp
+from flexlib.studies import comparison as cmp
 
 
 def test_lpm_chain_matches_lumped_beam_on_one_link():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import control
+from flexlib.control import cascade as control
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ import flexlib
 CITATION = re.compile(r"\b(Eqs?\.|Equations?|Tables?|Figs?\.|Figures?|Secs?\.|Sections?|Papers?|Chapter)\s*\(?"
                       r"[A-F0-9]", re.IGNORECASE)
 BEYOND = re.compile(r"beyond\s+the\s+thesis", re.IGNORECASE)
-SKIP_MODULES = {"flexlib.amm._generated"}          # generated source (M, c, g), documented by its generator
+SKIP_MODULES = {"flexlib.models.amm._generated"}          # generated source (M, c, g), documented by its generator
 
 
 def _modules():

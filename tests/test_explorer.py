@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from flexlib import explorer  # noqa: E402
+from flexlib.workbook import arm_explorer as explorer  # noqa: E402
 
 
 def test_arm_figure_changes_with_the_configuration():

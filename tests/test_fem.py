@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from flexlib import fem
+from flexlib.models import fem
 
 L, EI, RHO_A = 2.32, 5062.2, 0.8208  # Paper-B beam (Sec. B.3, Eq. (B.19))
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import datasets as dsm
+from flexlib.workbook import datasets as dsm
 
 ROOT = Path(__file__).resolve().parent.parent
 

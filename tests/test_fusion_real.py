@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib.datasets import DatasetError
+from flexlib.workbook.datasets import DatasetError
 from flexlib.fusion import FusionError, real
 
 SCANS = ("02", "15")          # two scans in which the pipeline finds both boards (a test-time subset)

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import identify as idf
-from flexlib.lpm import LumpedBeam
+from flexlib.estimation import identify as idf
+from flexlib.models.lpm import LumpedBeam
 
 
 def damped_sine(f_hz=3.24, zeta=0.004, A=0.02, offset=-0.01, fs=200.0, T=8.0, phase=0.3, noise=0.0, seed=0):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import imu
+from flexlib.estimation import imu
 
 L3 = np.array([1.5, 1.5, 1.5])
 OFFSETS = np.array([[-0.185, 0.035, 0.0198], [-0.160, 0.030, 0.0198], [-0.063, 0.025, 0.0198]])   # Sec. D.4

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import kinematics as kin
+from flexlib.models import kinematics as kin
 
 
 def test_rigid_frames_are_rotations_and_tip_is_sum_of_lengths():

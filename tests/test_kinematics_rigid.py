@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import kinematics as kin
+from flexlib.models import kinematics as kin
 
 L3 = np.array([1.5, 1.5, 1.5])
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib.modes import boundary_masses
-from flexlib.scorecard import default_tolerance as _half   # the one rule: half a unit of the last printed digit
+from flexlib.models.modes import boundary_masses
+from flexlib.workbook.scorecard import default_tolerance as _half  # the one rule: half a unit of the last printed digit
 
 TABLE_C3 = {(1, 0.0): ("2.56", "17.38"), (1, 2.0): ("2.02", "15.03"), (2, 0.0): ("4.34", "28.74"),
             (2, 2.0): ("2.67", "18.82"), (3, 0.0): ("14.17", "88.82"), (3, 2.0): ("4.90", "63.97")}

@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 
 import flexlib as fl
-from flexlib.lpm import LumpedBeam, series_stiffness
+from flexlib.models.lpm import LumpedBeam, series_stiffness
 
 
 @pytest.fixture(scope="module")

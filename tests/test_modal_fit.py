@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from flexlib import modal_fit as mf
+from flexlib.estimation import modal_fit as mf
 
 
 def _synthetic(n=1024, seed=0):

@@ -8,7 +8,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq
 
 import flexlib as fl
-from flexlib.modes import characteristic, characteristic_thesis_c39, link_modes
+from flexlib.models.modes import characteristic, characteristic_thesis_c39, link_modes
 
 
 def _scan_roots(f, n, hi, step=1e-3, lo=1e-5):

@@ -5,8 +5,8 @@ import pytest
 from scipy.optimize import minimize
 
 import flexlib as fl
-from flexlib import kinematics as kin
-from flexlib import redundancy as R
+from flexlib.models import kinematics as kin
+from flexlib.control import redundancy as R
 
 L3 = np.array([1.5, 1.5, 1.5])
 X0, XF = np.array([3.0, 1.5]), np.array([2.0, 2.0])

@@ -4,7 +4,7 @@ import shutil
 import pytest
 
 import flexlib as fl
-from flexlib import review
+from flexlib.studies import review
 
 
 @pytest.fixture()

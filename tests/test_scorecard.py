@@ -4,9 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexlib import scorecard as scm
-from flexlib.scorecard import (REASONS, STATUSES, Scorecard, ScorecardError, aggregate, default_tolerance,
-                               last_digit_interval, read_scorecard)
+from flexlib.workbook import scorecard as scm
+from flexlib.workbook.scorecard import REASONS, STATUSES, Scorecard, ScorecardError, aggregate, default_tolerance, last_digit_interval, read_scorecard
 
 
 @pytest.mark.parametrize("printed, tol", [("0.0115", 5e-5), ("3.24", 5e-3), ("42.48", 5e-3), ("2", 0.5),

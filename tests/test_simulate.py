@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import simulate as sim
+from flexlib.models import simulate as sim
 
 
 def _osc(t, y, w=3.0):

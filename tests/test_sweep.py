@@ -11,9 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexlib.sweep import (SCHEDULER_ENV, SchedulerUnreachableError, case_key, code_version, demo_case,
-                           load_results,
-                           run_sweep, save_results)
+from flexlib.workbook.sweep import SCHEDULER_ENV, SchedulerUnreachableError, case_key, code_version, demo_case, load_results, run_sweep, save_results
 
 CASES = [{"x": float(x)} for x in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0)]
 

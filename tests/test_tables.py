@@ -6,7 +6,8 @@ import pandas as pd
 import pytest
 
 import flexlib as fl
-from flexlib import ode23, readout, tables
+from flexlib.models import ode23
+from flexlib.workbook import readout, tables
 
 
 def printed_series(a=0.042, b=0.01, scale=1.0, n_values=range(1, 11)):

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import tmm
-from flexlib.amm import fe_arm
+from flexlib.models import tmm
+from flexlib.models.amm import fe_arm
 
 
 def test_clamped_free_lambdas():

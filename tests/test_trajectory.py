@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import flexlib as fl
-from flexlib import trajectory as tr
+from flexlib.control import trajectory as tr
 
 
 def _solved(q0, qf, T, v0, vf, a0, af):

@@ -6,7 +6,7 @@ import pytest
 import scipy.linalg
 from dataclasses import replace
 
-from flexlib import fem
+from flexlib.models import fem
 from flexlib.virtual_lab import paper_b as P
 
 

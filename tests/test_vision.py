@@ -3,7 +3,7 @@ import cv2
 import numpy as np
 import pytest
 
-from flexlib import vision
+from flexlib.estimation import vision
 from flexlib.virtual_lab._render import CameraModel, Renderer, rot_z
 from flexlib.virtual_lab.paper_b import Rig
 

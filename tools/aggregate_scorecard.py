@@ -6,7 +6,7 @@ Usage: python tools/aggregate_scorecard.py [--no-readme]
 import sys
 
 from flexlib.config import repo_root
-from flexlib.scorecard import aggregate
+from flexlib.workbook.scorecard import aggregate
 
 if __name__ == "__main__":
     args = sys.argv[1:]

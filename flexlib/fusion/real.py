@@ -481,7 +481,7 @@ def _open(dataset):
 
 
 def _json_matrix(ds, name: str, key: str, field: str, shape) -> np.ndarray:
-    from flexlib.datasets import DatasetError
+    from flexlib.workbook.datasets import DatasetError
 
     doc = ds.json(name)
     try:
@@ -508,7 +508,7 @@ def road_pair(dataset=SENSORSCALIB_DATASET) -> RoadPair:
     -------
     RoadPair
     """
-    from flexlib.datasets import DatasetError
+    from flexlib.workbook.datasets import DatasetError
 
     ds = _open(dataset)
     img = ds.image("road_0.png")
@@ -550,7 +550,7 @@ def factory_scans(dataset=SENSORSCALIB_DATASET, *, scans=None, range_noise_m: fl
     dict
         ``{"01": LidarScan, ...}`` by scan number, in order.
     """
-    from flexlib.datasets import DatasetError
+    from flexlib.workbook.datasets import DatasetError
 
     if range_noise_m is not None:
         positive("range_noise_m", range_noise_m)

@@ -7,7 +7,7 @@ import sys
 import time
 
 from ..config import data_dir
-from ..datasets import write_manifest
+from flexlib.workbook.datasets import write_manifest
 from . import generators, write_index
 
 

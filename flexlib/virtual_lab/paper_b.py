@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize
 
-from .. import fem
+from flexlib.models import fem
 from ..lab import GRAVITY, paper_b_beam, paper_b_test
 
 __all__ = [
@@ -712,7 +712,8 @@ def _tension_text(truth: TruthB) -> str:
 
 
 def _write_static(root: Path, rec: _Recorder, seed: int) -> str:
-    from .. import datasets, vision
+    from flexlib.workbook import datasets
+    from flexlib.estimation import vision
 
     name = "B_static_load"
     folder = root / name
@@ -771,7 +772,8 @@ def _read_grey(path: Path) -> np.ndarray:
 
 def _write_drop(root: Path, rec: _Recorder, seed: int, name: str, body: TipBody, figure: str,
                 tracker: bool) -> list[str]:
-    from .. import datasets, vision
+    from flexlib.workbook import datasets
+    from flexlib.estimation import vision
 
     folder = root / name
     truth, rig, cam = rec.truth, rec.rig, rec.camera
@@ -831,7 +833,7 @@ def _write_drop(root: Path, rec: _Recorder, seed: int, name: str, body: TipBody,
 
 
 def _write_tracker(root: Path, rec: _Recorder, seed: int, body: TipBody, q_ref: np.ndarray, t_drop: float) -> str:
-    from .. import datasets
+    from flexlib.workbook import datasets
 
     name = "B_laser_tracker"
     folder = root / name

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import lab
-from ..datasets import write_csv, write_json
+from flexlib.workbook.datasets import write_csv, write_json
 
 __all__ = ["sensor_kinematics", "SensorSuite", "ClosedLoopRun", "run_closed_loop",
            "truth_model", "quintic_reference", "overcompensation_grid", "reflector_rigid", "make_inclination_sim", "static_compensation", "generate"]
@@ -191,7 +191,7 @@ def truth_model(payload_kg: float = 2.0, q_r0_deg=Q0_DEG, n_modes: int = 3):
     -------
     AssumedModesModel
     """
-    from ..amm import AssumedModesModel
+    from flexlib.models.amm import AssumedModesModel
 
     return AssumedModesModel(lab.three_link_arm(payload_kg), n_modes=n_modes, q_r0=np.deg2rad(q_r0_deg))
 
@@ -443,7 +443,7 @@ def run_closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, su
     -------
     ClosedLoopRun
     """
-    from ..benchmark import plant
+    from flexlib.control import loop as plant
 
     K = int(round(t_end / Ts)) + 1
     n, N = model.n_links, model.N
@@ -507,7 +507,7 @@ def quintic_reference(q0_deg, qf_deg, t_f: float, t_start: float = 0.0, *, t_end
     -------
     callable
     """
-    from .. import trajectory
+    from flexlib.control import trajectory
 
     q0, qf = np.deg2rad(q0_deg), np.deg2rad(qf_deg)
     table = None
@@ -541,7 +541,7 @@ def make_inclination_sim(seed: int, Ts: float = 1e-3):
     -------
     dict of column name -> array (CSV columns with units in the names)
     """
-    from .. import trajectory
+    from flexlib.control import trajectory
 
     model = truth_model(2.0)
     n, nf = model.n_links, model.n_modes
@@ -575,7 +575,7 @@ def make_inclination_sim(seed: int, Ts: float = 1e-3):
 def _closed_loop_case(*, q0_deg, qf_deg, t_f, t_pre, t_post, compensate, seed, Ts=1e-3, payload_kg=2.0,
                       tau=0.5, cutoff_hz=0.1, noise=True):
     """One closed-loop run (pre-hold, move, post-hold); returns the model, the run, the reference."""
-    from ..control import CascadeController, DeflectionCompensator, design_cascade
+    from flexlib.control.cascade import CascadeController, DeflectionCompensator, design_cascade
 
     model = truth_model(payload_kg, q_r0_deg=q0_deg)
     arm = lab.three_link_arm(payload_kg)          # the controller's arm: rotors come from the drive data
@@ -612,13 +612,13 @@ def armature_of(payload_kg: float = 2.0) -> list:
     -------
     list of float (n,)
     """
-    from ..benchmark import plant
+    from flexlib.control import loop as plant
 
     return [float(x) for x in plant.armature(lab.three_link_arm(payload_kg))]
 
 
 def _gains(arm, Ts):
-    from ..control import design_cascade
+    from flexlib.control.cascade import design_cascade
 
     key = (arm, Ts)
     if key not in _GAINS:
@@ -880,8 +880,8 @@ def generate(data_root: Path, seed: int) -> list[str]:
     write_json(d / "truth.json", truth)
     written.append(d.name)
     # ---- D_joint3_move
-    from .. import trajectory
-    from ..control import encoder_quantise
+    from flexlib.control import trajectory
+    from flexlib.control.cascade import encoder_quantise
 
     d = data_root / "D_joint3_move"
     d.mkdir(parents=True, exist_ok=True)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..datasets import write_json
+from flexlib.workbook.datasets import write_json
 from ..fusion.geometry import invert_transform
 from ..fusion.lidar import write_scan
 from ..fusion.target import CircleTarget

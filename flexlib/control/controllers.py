@@ -1,0 +1,594 @@
+"""Benchmark controllers behind one interface: ``reset()`` and ``ctrl(t, measurement) -> joint torques`` (n,).
+
+Every factory takes a :class:`Design` (the controller's knowledge: the *design* model with two modes per link and
+the nominal payload, the sampled reference, the sample period, the torque limits) and returns a controller. Gains
+come from stated rules, the same for every task (never tuned per task):
+
+``pd``
+    Joint PD with rigid gravity feed-forward ``g_r(q_d)``; per joint ``K_p = J_max ω²``, ``K_d = 2 ζ J_max ω`` with
+    the largest rigid link-side inertia J_max over the workspace (:func:`flexlib.control.joint_inertia_range`),
+    ω = 2π · 1 Hz, ζ = 0.9 (rigid design: below the lowest clamped eigenfrequency, about 2 Hz, Table C.3).
+``cascade``, ``cascade_comp``
+    Paper D's P/PI/PI cascade (Fig. D.3, :class:`flexlib.control.CascadeController`, gains by
+    :func:`flexlib.control.design_cascade`), without and with static deflection compensation at the position
+    level (Eq. (D.4) from the measured link inclinations, low-passed).
+``zv``, ``zvd``
+    The PD above tracking a reference shaped by a ZV / ZVD input shaper (Singer & Seering) tuned to the first
+    eigenfrequency of link 1 at the target configuration and payload, read from Paper C's lookup table
+    (:class:`flexlib.modes.ModeTable`, Section C.3), and the modal damping ratio ζ of the arm.
+``ct``
+    Rigid computed torque ``M_rr(q)(q̈_d + K_p e + K_d ė) + c_r + g_r`` (Paper E's rigid model (E.1)-(E.3)), with
+    ``K_p = ω²``, ``K_d = 2ζω``, ω = 2π · 1 Hz, ζ = 0.9.
+``lqr``
+    Discrete LQR on the flexible model linearised about the target equilibrium (``flexlib.amm.analysis.linearize``,
+    python-control ``dlqr``), Bryson weights (joint error 0.01 rad, modal 5 mm, rates 0.1 rad/s and 0.05 m/s,
+    torque the joint limit), with a steady-state Kalman predictor (``dlqe``) from the encoders (q, q̇) and the link
+    inclinations (an IMU-fused inclination per link as in Paper D): torque-disturbance 1 % of the limit, sensor noise
+    1e-5 rad, 1e-3 rad/s, 1e-3 rad.
+``composite``
+    Singular-perturbation composite control (Siciliano & Book 1988): slow part the rigid computed torque ``ct``, fast
+    part a discrete LQR on the flexible (boundary-layer) subsystem of the linearised model, acting on the modal
+    state estimated by the same Kalman predictor. Uses the flexible model (Beyond the thesis).
+
+The measurement is a mapping with ``"q"``, ``"qd"`` (joint encoders and rates) and ``"incl"`` (absolute
+inclination of every link's end, rad: the quantity the IMU fusion of Paper D estimates; ideal sensor).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["Design", "CONTROLLERS", "inclination_matrix", "shaper_impulses", "InclinationCompensator"]
+
+PD_BANDWIDTH_HZ = 1.0
+PD_DAMPING = 0.9
+
+
+@dataclass
+class Design:
+    """What a controller knows: design model, reference, sample period, limits (Beyond the thesis).
+
+    Attributes
+    ----------
+    arm : ArmParams
+        Design arm (nominal payload; plus the reflected rotor inertia in the hubs).
+    model : AssumedModesModel
+        Design model (two modes per link, modes at the target configuration).
+    ref : Reference
+        Sampled reference of the task.
+    Ts : float
+        Sample period, s.
+    limits : ndarray (n,)
+        Joint torque limits, N m.
+    payload_kg : float
+        Payload the design assumes, kg.
+    cache : dict
+        Work arrays and derived matrices (filled on use).
+    """
+
+    arm: object
+    model: object
+    ref: object
+    Ts: float
+    limits: np.ndarray
+    payload_kg: float
+    cache: dict = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of joints.
+
+        Returns
+        -------
+        int
+        """
+        return self.arm.n_links
+
+    def rigid(self, q_r, qd_r):
+        """Rigid ``M_rr, c_r, g_r`` of the design model at (q_r, q̇_r) (Paper E, Eqs. (E.1)-(E.3)), compiled.
+
+        Parameters
+        ----------
+        q_r, qd_r : ndarray (n,)
+            Joint angles (rad) and rates (rad/s).
+
+        Returns
+        -------
+        tuple of ndarray
+            M_rr (n, n), c_r (n,), g_r (n,).
+        """
+        m = self.model
+        if "ws" not in self.cache:
+            N = m.N
+            self.cache["ws"] = (np.zeros(N), np.zeros(N), np.empty((N, N)), np.empty(N), np.empty(N))
+        q, qd, M, c, g = self.cache["ws"]
+        n = self.n
+        q[:n], qd[:n] = q_r, qd_r
+        m.kernels.mcg(q, qd, m.params, M, c, g)
+        return M[:n, :n] + self.armature_matrix, c[:n].copy(), g[:n].copy()
+
+    @property
+    def armature_matrix(self) -> np.ndarray:
+        """``diag(J_m N²)``: the reflected rotor inertia the controller knows (:mod:`flexlib.benchmark.plant`).
+
+        Returns
+        -------
+        ndarray (n, n)
+        """
+        if "Ja" not in self.cache:
+            from flexlib.control.loop import armature
+            self.cache["Ja"] = np.diag(armature(self.arm))
+        return self.cache["Ja"]
+
+    def gravity_along(self, q_path: np.ndarray, every: int = 10) -> np.ndarray:
+        """Rigid gravity torques g_r (Eq. (E.3)) along a joint path, computed every ``every`` samples, interpolated.
+
+        Parameters
+        ----------
+        q_path : ndarray (K, n)
+            Joint angles, rad.
+        every : int
+            Decimation of the evaluation.
+
+        Returns
+        -------
+        ndarray (K, n)
+            N m.
+        """
+        K = q_path.shape[0]
+        idx = np.unique(np.r_[np.arange(0, K, every), K - 1])
+        G = np.array([self.rigid(q_path[k], np.zeros(self.n))[2] for k in idx])
+        return np.stack([np.interp(np.arange(K), idx, G[:, j]) for j in range(self.n)], axis=1)
+
+    def inertia_max(self) -> np.ndarray:
+        """Largest rigid link-side inertia per joint over the workspace (kg m^2), cached (Beyond the thesis).
+
+        Returns
+        -------
+        ndarray (n,)
+        """
+        return _inertia_max(self.arm)
+
+
+@lru_cache(maxsize=16)
+def _inertia_max(arm) -> np.ndarray:
+    from flexlib.control.cascade import joint_inertia_range
+
+    return joint_inertia_range(arm)[1]   # with the reflected rotor inertia of lab_drives
+
+
+def inclination_matrix(model) -> np.ndarray:
+    """Linear map q -> absolute inclination of each link's end, ``θ_i = Σ_{j≤i} (q_j + w'_je)`` ((C.7), (D.4)).
+
+    Parameters
+    ----------
+    model : AssumedModesModel
+        Model (its modes' tip slopes φ'_e).
+
+    Returns
+    -------
+    ndarray (n, N)
+        Beyond the thesis.
+    """
+    n, nf = model.n_links, model.n_modes
+    C = np.zeros((n, model.N))
+    for i in range(n):
+        for j in range(i + 1):
+            C[i, j] = 1.0
+            C[i, n + j * nf:n + (j + 1) * nf] = np.asarray(model.modes[j].dphi_e, float)[:nf]
+    return C
+
+
+# ------------------------------------------------------------------------------------------------ PD family
+class _Base:
+    def __init__(self, design: Design):
+        self.d = design
+        self.ref = design.ref
+
+    def reset(self) -> None:
+        """Forget internal states (stateless by default).
+
+        Returns
+        -------
+        None
+        """
+
+
+class JointPD(_Base):
+    """Joint PD with rigid gravity feed-forward along the (optionally shaped) reference (rigid design).
+
+    Parameters
+    ----------
+    design : Design
+        Controller knowledge.
+    shaper : sequence of (time s, amplitude), optional
+        Input shaper applied to the reference (ZV/ZVD).
+    """
+
+    def __init__(self, design: Design, shaper=None):
+        super().__init__(design)
+        w = 2 * np.pi * PD_BANDWIDTH_HZ
+        J = design.inertia_max()
+        self.kp, self.kd = J * w**2, 2 * PD_DAMPING * J * w
+        q, qd = design.ref.q, design.ref.qd
+        if shaper is not None:
+            q, qd = _shape(q, shaper, design.Ts), _shape(qd, shaper, design.Ts)
+        self.q_d, self.qd_d = q, qd
+        self.g_ff = design.gravity_along(q)
+
+    def __call__(self, t: float, m) -> np.ndarray:
+        """Torque at sample time t.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        m : mapping
+            Measurement (``q``, ``qd``).
+
+        Returns
+        -------
+        ndarray (n,)
+            N m.
+        """
+        k = self.ref.index(t)
+        return self.kp * (self.q_d[k] - m["q"]) + self.kd * (self.qd_d[k] - m["qd"]) + self.g_ff[k]
+
+
+def shaper_impulses(freq_hz: float, zeta: float, kind: str):
+    """ZV / ZVD impulse sequence for a mode of frequency ``freq_hz`` and damping ratio ``zeta`` (Singer & Seering).
+
+    Parameters
+    ----------
+    freq_hz : float
+        Undamped natural frequency, Hz (> 0).
+    zeta : float
+        Damping ratio in [0, 1).
+    kind : {"zv", "zvd"}
+        Shaper.
+
+    Returns
+    -------
+    list of (float, float)
+        (time s, amplitude), amplitudes summing to 1. Beyond the thesis.
+    """
+    if not (freq_hz > 0 and math.isfinite(freq_hz)):
+        raise ValueError(f"freq_hz must be finite and > 0, got {freq_hz!r}")
+    if not 0 <= zeta < 1:
+        raise ValueError(f"zeta must be in [0, 1), got {zeta!r}")
+    wd = 2 * np.pi * freq_hz * math.sqrt(1 - zeta**2)
+    Kf = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
+    half = math.pi / wd
+    if kind == "zv":
+        return [(0.0, 1 / (1 + Kf)), (half, Kf / (1 + Kf))]
+    if kind == "zvd":
+        s = (1 + Kf) ** 2
+        return [(0.0, 1 / s), (half, 2 * Kf / s), (2 * half, Kf**2 / s)]
+    raise ValueError(f"kind must be 'zv' or 'zvd', got {kind!r}")
+
+
+def _shape(x: np.ndarray, impulses, Ts: float) -> np.ndarray:
+    out = np.zeros_like(x)
+    for tj, aj in impulses:
+        s = int(round(tj / Ts))
+        shifted = np.concatenate([np.repeat(x[:1], s, axis=0), x[: x.shape[0] - s]]) if s else x
+        out += aj * shifted
+    return out
+
+
+@lru_cache(maxsize=8)
+def _mode_table(arm):
+    from flexlib.models.modes import ModeTable
+
+    return ModeTable(arm, n_modes=2, step_deg=30.0)
+
+
+def _shaped_pd(kind: str):
+    def make(design: Design):
+        q_t = design.ref.q_target
+        f = float(np.min(_mode_table(design.arm).freq_hz_at(q_t[1], q_t[2])[:, 0]))
+        zeta = float(np.min(np.asarray(design.arm.damping_ratio, float)))
+        ctrl = JointPD(design, shaper=shaper_impulses(f, zeta, kind))
+        ctrl.shaper_freq_hz = f
+        return ctrl
+    make.__name__ = f"make_{kind}"
+    make.__doc__ = f"{kind.upper()}-shaped joint PD (module docstring)."
+    return make
+
+
+# ------------------------------------------------------------------------------------------------ computed torque
+class RigidComputedTorque(_Base):
+    """Rigid computed torque + PD (module docstring), on the design model's rigid part.
+
+    Parameters
+    ----------
+    design : Design
+        Controller knowledge.
+    """
+
+    def __init__(self, design: Design):
+        super().__init__(design)
+        w = 2 * np.pi * PD_BANDWIDTH_HZ
+        self.kp, self.kd = w**2, 2 * PD_DAMPING * w
+
+    def __call__(self, t: float, m) -> np.ndarray:
+        """Torque at sample time t.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        m : mapping
+            Measurement (``q``, ``qd``).
+
+        Returns
+        -------
+        ndarray (n,)
+            N m.
+        """
+        k = self.ref.index(t)
+        q, qd = m["q"], m["qd"]
+        M, c, g = self.d.rigid(q, qd)
+        a = self.ref.qdd[k] + self.kp * (self.ref.q[k] - q) + self.kd * (self.ref.qd[k] - qd)
+        return M @ a + c + g
+
+
+# ------------------------------------------------------------------------------------------------ Paper D cascade
+class InclinationCompensator:
+    """Static deflection estimate Δq̂ (Eq. (D.4)) from the measured link inclinations, first-order low-passed.
+
+    ``Δq_i = θ_i - (q_i + θ_{i-1})`` (θ_0 = 0) is the elastic slope of link i at its end; the thesis low-passes it
+    (0.1 Hz, Sec. D.4); here 0.5 Hz so that it acts within the benchmark's few-second tasks (stated deviation).
+
+    Parameters
+    ----------
+    Ts : float
+        Sample period, s.
+    cutoff_hz : float
+        Low-pass cut-off, Hz.
+    """
+
+    def __init__(self, Ts: float, cutoff_hz: float = 0.5):
+        self.beta = 1.0 - math.exp(-2 * math.pi * cutoff_hz * Ts)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the filter state (Beyond the thesis).
+
+        Returns
+        -------
+        None
+        """
+        self._lp = None
+
+    def __call__(self, t: float, m, reference) -> np.ndarray:
+        """Δq̂ (n,) rad at sample time t.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        m : mapping
+            Measurement with ``q`` and ``incl``.
+        reference : tuple
+            (q_d, q̇_d, q̈_d), unused.
+
+        Returns
+        -------
+        ndarray (n,)
+        """
+        th = np.asarray(m["incl"], float)
+        dq = th - (np.asarray(m["q"], float) + np.concatenate([[0.0], th[:-1]]))
+        self._lp = dq.copy() if self._lp is None else self._lp + self.beta * (dq - self._lp)
+        return self._lp.copy()
+
+
+@lru_cache(maxsize=8)
+def _cascade_gains(arm, Ts: float):
+    from flexlib.control.cascade import design_cascade
+
+    return design_cascade(arm, Ts=Ts)
+
+
+def _cascade(compensate: bool):
+    def make(design: Design):
+        from flexlib.control.cascade import CascadeController
+
+        g0 = design.rigid(design.ref.q[0], np.zeros(design.n))[2]
+        comp = InclinationCompensator(design.Ts) if compensate else None
+        return CascadeController(design.arm, design.ref, gains=_cascade_gains(design.arm, design.Ts), Ts=design.Ts,
+                                 compensation=comp, tau_hold=g0)
+    make.__name__ = "make_cascade_comp" if compensate else "make_cascade"
+    make.__doc__ = "Paper D cascade (Fig. D.3)" + (" with deflection compensation." if compensate else ".")
+    return make
+
+
+# ------------------------------------------------------------------------------------------------ LQR family
+def _linear_design(design: Design):
+    """Discrete linearised model about the target, Kalman predictor gain, measurement matrix (cached)."""
+    if "lin" in design.cache:
+        return design.cache["lin"]
+    import control
+
+    m, n, N = design.model, design.n, design.model.N
+    q_t = design.ref.q_target
+    qf_eq = m.static_equilibrium(q_t)
+    q_eq = np.r_[q_t, qf_eq]
+    # the linearisation of flexlib.amm.analysis.linearize (A = [[0, I], [-M⁻¹(∂g/∂q + K), -M⁻¹D]]) with the
+    # armature added to M (the model has none)
+    M = m.mass_matrix(q_eq)
+    M[:n, :n] += design.armature_matrix
+    dg = np.empty((N, N))
+    for k in range(N):
+        e = np.zeros(N)
+        e[k] = 1e-6
+        dg[:, k] = (m.gravity(q_eq + e) - m.gravity(q_eq - e)) / 2e-6
+    Minv = np.linalg.inv(M)
+    Ac = np.block([[np.zeros((N, N)), np.eye(N)], [-Minv @ (dg + m.stiffness), -Minv @ m.damping]])
+    Bc = np.vstack([np.zeros((N, n)), Minv[:, :n]])
+    tau_eq = m.gravity(q_eq) + m.k_diag * q_eq
+    dsys = control.c2d(control.ss(Ac, Bc, np.eye(2 * N), 0), design.Ts, method="zoh")
+    A, B = np.asarray(dsys.A), np.asarray(dsys.B)
+    Cincl = inclination_matrix(m)
+    C = np.vstack([np.hstack([np.eye(N)[:n], np.zeros((n, N))]),
+                   np.hstack([np.zeros((n, N)), np.eye(N)[:n]]),
+                   np.hstack([Cincl, np.zeros((n, N))])])
+    lim = design.limits
+    QN = np.diag((0.01 * lim) ** 2)
+    RN = np.diag([1e-5**2] * n + [1e-3**2] * n + [1e-3**2] * n)
+    L, _, _ = control.dlqe(A, B, C, QN, RN)
+    out = {"A": A, "B": B, "C": C, "L": np.asarray(L), "x_eq": np.r_[q_eq, np.zeros(N)], "tau_eq": tau_eq[:n],
+           "qf_eq": qf_eq, "Cincl": Cincl}
+    design.cache["lin"] = out
+    return out
+
+
+class _Observer:
+    def __init__(self, design: Design):
+        self.lin = _linear_design(design)
+        self.n = design.n
+        self.reset_obs()
+
+    def reset_obs(self):
+        lin = self.lin
+        self.xh = np.zeros(lin["A"].shape[0])            # deviation from x_eq
+        self.xh[: self.n] = self.d.ref.q[0] - lin["x_eq"][: self.n]
+        self._started = False
+
+    def measured(self, m):
+        lin = self.lin
+        return np.r_[m["q"], m["qd"], m["incl"]] - lin["C"] @ lin["x_eq"]
+
+    def update(self, y, u_dev):
+        lin = self.lin
+        self.xh = lin["A"] @ self.xh + lin["B"] @ u_dev + lin["L"] @ (y - lin["C"] @ self.xh)
+
+
+class LQRObserver(_Base, _Observer):
+    """Discrete LQR about the target with a Kalman predictor (module docstring).
+
+    Parameters
+    ----------
+    design : Design
+        Controller knowledge.
+    """
+
+    def __init__(self, design: Design):
+        _Base.__init__(self, design)
+        _Observer.__init__(self, design)
+        import control
+
+        lin, n, N = self.lin, design.n, design.model.N
+        wq = np.r_[np.full(n, 1 / 0.01**2), np.full(N - n, 1 / 0.005**2)]
+        wv = np.r_[np.full(n, 1 / 0.1**2), np.full(N - n, 1 / 0.05**2)]
+        K, _, _ = control.dlqr(lin["A"], lin["B"], np.diag(np.r_[wq, wv]), np.diag(1 / design.limits**2))
+        self.K = np.asarray(K)
+        ref = design.ref
+        self.x_ref = np.zeros((ref.t.size, 2 * N))
+        self.x_ref[:, :n] = ref.q - lin["x_eq"][:n]
+        self.x_ref[:, N:N + n] = ref.qd
+        g = design.gravity_along(ref.q)
+        self.u_ff = lin["tau_eq"] + g - g[-1]
+        self.reset()
+
+    def reset(self) -> None:
+        """Observer back to the start of the reference.
+
+        Returns
+        -------
+        None
+        """
+        self.reset_obs()
+
+    def __call__(self, t: float, m) -> np.ndarray:
+        """Torque at sample time t.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        m : mapping
+            Measurement (``q``, ``qd``, ``incl``).
+
+        Returns
+        -------
+        ndarray (n,)
+            N m.
+        """
+        k = self.ref.index(t)
+        y = self.measured(m)
+        u = self.u_ff[k] - self.K @ (self.xh - self.x_ref[k])
+        u = np.clip(u, -self.d.limits, self.d.limits)
+        self.update(y, u - self.lin["tau_eq"])
+        return u
+
+
+class Composite(RigidComputedTorque, _Observer):
+    """Singular-perturbation composite controller: rigid computed torque + fast modal LQR (module docstring).
+
+    Parameters
+    ----------
+    design : Design
+        Controller knowledge.
+    """
+
+    def __init__(self, design: Design):
+        RigidComputedTorque.__init__(self, design)
+        _Observer.__init__(self, design)
+        import control
+
+        lin, n, N = self.lin, design.n, design.model.N
+        f = np.r_[np.arange(n, N), np.arange(N + n, 2 * N)]
+        Af, Bf = lin["A"][np.ix_(f, f)], lin["B"][f]
+        m = N - n
+        Qf = np.diag(np.r_[np.full(m, 1 / 0.005**2), np.full(m, 1 / 0.05**2)])
+        Kf, _, _ = control.dlqr(Af, Bf, Qf, np.diag(1 / design.limits**2))
+        self.Kf, self.f = np.asarray(Kf), f
+        self.reset()
+
+    def reset(self) -> None:
+        """Observer back to the start of the reference.
+
+        Returns
+        -------
+        None
+        """
+        self.reset_obs()
+
+    def __call__(self, t: float, m) -> np.ndarray:
+        """Torque at sample time t.
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        m : mapping
+            Measurement (``q``, ``qd``, ``incl``).
+
+        Returns
+        -------
+        ndarray (n,)
+            N m.
+        """
+        y = self.measured(m)
+        u_slow = RigidComputedTorque.__call__(self, t, m)
+        xf = self.xh[self.f]  # modal deviation from the target's static deflection (x_eq holds it)
+        u = np.clip(u_slow - self.Kf @ xf, -self.d.limits, self.d.limits)
+        self.update(y, u - self.lin["tau_eq"])
+        return u
+
+
+#: name -> factory(design) -> controller with reset() and __call__(t, measurement) -> torque (n,).
+CONTROLLERS = {
+    "pd": JointPD,
+    "cascade": _cascade(False),
+    "cascade_comp": _cascade(True),
+    "zv": _shaped_pd("zv"),
+    "zvd": _shaped_pd("zvd"),
+    "ct": RigidComputedTorque,
+    "lqr": LQRObserver,
+    "composite": Composite,
+}

@@ -1,0 +1,305 @@
+"""Run benchmark cases: truth model, sampled-data closed loop, metrics; the grid through :mod:`flexlib.sweep`.
+
+One case = (controller, task, payload, start configuration, truth variant). The *truth* is the assumed-modes model
+of Paper C (Eq. (C.60)) with the payload of the case; the controller is designed on a *design* model (two modes
+per link, modes at the target). Both include the motors' reflected rotor inertia ``J_m N²`` at the joints
+(:mod:`flexlib.control.loop`; rotor inertias assumed in :func:`flexlib.lab.lab_drives`, the thesis prints none).
+The loop runs at the control period (1 kHz): torque held over the sample, compiled RK4 between samples
+(:func:`flexlib.control.loop.closed_loop`, the armature version of ``AssumedModesModel.simulate_closed_loop``),
+with the joint torque limits of Tables 4.2/4.3.
+
+Truth variants (robustness, Beyond the thesis): ``"nominal"`` (truth = design), ``"soft"`` / ``"stiff"``: link
+stiffness EI -10 % / +10 %, three modes per link, and the controller designed for the mid payload (1 kg) whatever
+the case's payload is (payload unknown to the controller).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from functools import lru_cache
+
+import numpy as np
+
+from flexlib.control.controllers import CONTROLLERS, Design, inclination_matrix
+from .metrics import compute_metrics
+from flexlib.control.loop import armature, closed_loop
+from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
+
+__all__ = ["TRUTHS", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
+
+#: truth variant -> (EI factor, modes in the truth, payload the controller assumes or None for the true one)
+TRUTHS = {"nominal": (1.0, 2, None), "soft": (0.9, 3, 1.0), "stiff": (1.1, 3, 1.0)}
+
+
+@lru_cache(maxsize=32)
+def lab_arm(payload_kg: float, ei_factor: float = 1.0):
+    """The lab arm (Tables 4.1-4.3, C.1, C.2) with payload and scaled EI (the rotor inertia: :mod:`.plant`).
+
+    Parameters
+    ----------
+    payload_kg : float
+        Payload at the tip, kg (>= 0).
+    ei_factor : float
+        Factor on every link's flexural rigidity EI (> 0).
+
+    Returns
+    -------
+    ArmParams
+        Beyond the thesis.
+    """
+    from flexlib.lab import three_link_arm
+
+    arm = three_link_arm(payload_kg=float(payload_kg))
+    return dataclasses.replace(arm, EI=tuple(float(e * ei_factor) for e in arm.EI))
+
+
+def _resolve(controller, task, payload_kg, config):
+    if isinstance(controller, str):
+        if controller not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {sorted(CONTROLLERS)}, got {controller!r}")
+        factory = CONTROLLERS[controller]
+    elif callable(controller):
+        factory = controller
+    else:
+        raise ValueError(f"controller must be a name of CONTROLLERS or a factory, got {controller!r}")
+    if isinstance(task, str):
+        if task not in TASKS:
+            raise ValueError(f"task must be one of {sorted(TASKS)}, got {task!r}")
+        task = TASKS[task]
+    elif not isinstance(task, Task):
+        raise ValueError(f"task must be a name of TASKS or a Task, got {task!r}")
+    if isinstance(config, str):
+        if config not in CONFIGS:
+            raise ValueError(f"config must be one of {sorted(CONFIGS)}, got {config!r}")
+        q0 = np.asarray(CONFIGS[config], float)
+    else:
+        q0 = np.asarray(config, float)
+        if q0.shape != (3,) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"config must be a name of CONFIGS or 3 finite joint angles (rad), got {config!r}")
+    p = float(payload_kg)
+    if not (math.isfinite(p) and 0 <= p <= 10):
+        raise ValueError(f"payload_kg must be in [0, 10] kg, got {payload_kg!r}")
+    return factory, task, p, q0
+
+
+def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts: float = 1e-3,
+                  substep_factor: int = 1):
+    """Set up and run one closed loop; returns the raw run and what the metrics need (Beyond the thesis).
+
+    Parameters
+    ----------
+    controller : str or callable
+        Name in :data:`CONTROLLERS` or a factory ``factory(design) -> controller``.
+    task : str or Task
+        Name in :data:`TASKS` or a Task.
+    payload_kg : float
+        True payload, kg.
+    config : str or array_like (3,)
+        Name in :data:`CONFIGS` or start joint angles, rad.
+    truth : str
+        Truth variant (:data:`TRUTHS`).
+    Ts : float
+        Control period, s.
+    substep_factor : int
+        Factor (>= 1) on the RK4 sub-steps of the held sample: an integrator check (the sampled controller and
+        its period are unchanged, only the plant's integration gets finer).
+
+    Returns
+    -------
+    dict
+        ``run`` (SimResult or None when unstable), ``ref``, ``truth_model``, ``limits``, ``stable``, ``reason``,
+        ``tip`` (K, 2), ``feasibility`` (dict).
+
+    Raises
+    ------
+    ValueError
+        Unknown names, a task outside the workspace, or a controller returning NaN / a wrong-length torque.
+    """
+    from flexlib.models.amm import AssumedModesModel
+
+    factory, task, payload, q0 = _resolve(controller, task, payload_kg, config)
+    if isinstance(substep_factor, bool) or not isinstance(substep_factor, (int, np.integer)) or substep_factor < 1:
+        raise ValueError(f"substep_factor must be an integer >= 1, got {substep_factor!r}")
+    if truth not in TRUTHS:
+        raise ValueError(f"truth must be one of {sorted(TRUTHS)}, got {truth!r}")
+    ei, n_modes_truth, design_payload = TRUTHS[truth]
+    arm_true = lab_arm(payload, ei)
+    lengths = arm_true.length
+    q_start = task.start(q0, lengths)
+    ref = task.reference(q_start, lengths, Ts)           # raises ValueError outside the workspace
+    limits = torque_limits(arm_true)
+    arm_design = lab_arm(payload if design_payload is None else design_payload, 1.0)
+    design_model = AssumedModesModel(arm_design, n_modes=2, q_r0=ref.q_target)
+    design = Design(arm=arm_design, model=design_model, ref=ref, Ts=Ts, limits=limits,
+                    payload_kg=payload if design_payload is None else design_payload)
+    ctrl = factory(design)
+    truth_model = design_model if (truth == "nominal") else AssumedModesModel(arm_true, n_modes=n_modes_truth,
+                                                                              q_r0=ref.q_target)
+    N, n = truth_model.N, truth_model.n_links
+    y0 = np.zeros(2 * N)
+    y0[:n] = q_start
+    y0[n:N] = truth_model.static_equilibrium(q_start)
+    if any(ref.impulse_ns):
+        y0[N:] = _impulse_velocity(truth_model, y0[:N], np.asarray(ref.impulse_ns, float))
+    Cincl = inclination_matrix(truth_model)
+
+    def measure(t, y):
+        return {"q": y[:n], "qd": y[N:N + n], "incl": Cincl @ y[:N]}
+
+    feas = _feasibility(design, arm_true, limits)
+    ctrl.reset()
+    out = {"ref": ref, "truth_model": truth_model, "limits": limits, "feasibility": feas, "controller": ctrl}
+    # RK4 is stable for |lambda h| < 2.8 on the imaginary axis: sub-step the held sample so that the truth's stiffest
+    # mode keeps omega h <= 2 (2 modes/link: one step at 1 ms; 3 modes/link: the 531 Hz mode needs two).
+    omega_max = max(float(np.max(np.asarray(md.omega, float)[:truth_model.n_modes])) for md in truth_model.modes)
+    substeps = max(1, int(np.ceil(omega_max * Ts / 2.0))) * int(substep_factor)
+    out["substeps"] = substeps
+    try:
+        with np.errstate(all="ignore"):
+            run = closed_loop(truth_model, armature(arm_true), ctrl, task.duration_s, y0, Ts=Ts, measure=measure,
+                              torque_limit=limits, substeps=substeps)
+    except FloatingPointError as exc:
+        out.update(run=None, stable=False, reason=str(exc), tip=None)
+        return out
+    tip = truth_model.tip_positions(run.q)[:, -1]
+    bounded = bool(np.all(np.isfinite(tip)) and np.max(np.abs(run.q[:, n:])) < 1.0
+                   and np.linalg.norm(tip[-1] - ref.tip_target) < 0.5)
+    out.update(run=run, stable=bounded, reason="" if bounded else "state left the bounded region", tip=tip)
+    return out
+
+
+def _impulse_velocity(model, q, impulse) -> np.ndarray:
+    """Generalised velocity jump of a tip impulse: q̇ = M⁻¹ Jᵀ p (J = ∂r_tip/∂q by central differences)."""
+    N = model.N
+    J = np.empty((2, N))
+    for k in range(N):
+        e = np.zeros(N)
+        e[k] = 1e-7
+        J[:, k] = (model.tip_positions(q + e)[-1] - model.tip_positions(q - e)[-1]) / 2e-7
+    return np.linalg.solve(model.mass_matrix(q), J.T @ impulse)
+
+
+def _feasibility(design: Design, arm, limits) -> dict:
+    """Can the motors and gearboxes follow the reference? Rigid inverse dynamics and joint speeds along it."""
+    ref = design.ref
+    idx = np.arange(0, ref.t.size, 20)
+    tau = np.array([(lambda M, c, g: M @ ref.qdd[k] + c + g)(*design.rigid(ref.q[k], ref.qd[k])) for k in idx])
+    vmax = speed_limits(arm)
+    return {"required_torque_ratio": float(np.max(np.abs(tau) / limits)),
+            "required_speed_ratio": float(np.max(np.abs(ref.qd) / vmax)),
+            "feasible": bool(np.max(np.abs(tau) / limits) <= 1.0 and np.max(np.abs(ref.qd) / vmax) <= 1.0)}
+
+
+def run_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts: float = 1e-3) -> dict:
+    """Metrics of one benchmark case (Beyond the thesis: the benchmark tests Paper A's conclusion asks for).
+
+    Parameters
+    ----------
+    controller : str or callable
+        Name in :data:`CONTROLLERS` (or a factory ``factory(design)``).
+    task : str or Task
+        Name in :data:`TASKS` (or a Task).
+    payload_kg : float
+        Payload, kg (0, 1, 2 in the grid).
+    config : str or array_like (3,)
+        Name in :data:`CONFIGS` (or start joint angles, rad).
+    truth : str
+        Truth variant: ``"nominal"``, ``"soft"``, ``"stiff"`` (:data:`TRUTHS`).
+    Ts : float
+        Control period, s.
+
+    Returns
+    -------
+    dict
+        The metrics of :mod:`flexlib.benchmark.metrics` (NaN when unstable), ``stable``, ``required_torque_ratio``,
+        ``required_speed_ratio``, ``feasible`` (can the motors/gearboxes follow the reference), ``wall_s``.
+
+    Raises
+    ------
+    ValueError
+        Unknown names, a task outside the workspace (before simulating), a controller returning NaN or a
+        wrong-length torque.
+    """
+    t0 = time.perf_counter()
+    sim = simulate_case(controller, task, payload_kg, config, truth=truth, Ts=Ts)
+    from .metrics import METRIC_NAMES
+
+    if sim["run"] is None or not sim["stable"]:
+        res = {k: float("nan") for k in METRIC_NAMES}
+    else:
+        run = sim["run"]
+        n = sim["truth_model"].n_links
+        N = sim["truth_model"].N
+        res = compute_metrics(run.t, sim["tip"], sim["ref"], run.info["tau"], run.qd[:, :n], sim["limits"])
+        _ = N
+    res["stable"] = bool(sim["stable"])
+    res.update(sim["feasibility"])
+    res["wall_s"] = time.perf_counter() - t0
+    return res
+
+
+def grid_case(controller: str, task: str, payload_kg: float, config: str, truth: str = "nominal") -> dict:
+    """One grid case for :func:`flexlib.sweep.run_sweep` (top-level, picklable): :func:`run_case`.
+
+    Parameters
+    ----------
+    controller, task : str
+        Names in :data:`CONTROLLERS`, :data:`TASKS`.
+    payload_kg : float
+        Payload, kg.
+    config : str
+        Name in :data:`CONFIGS`.
+    truth : str
+        Truth variant.
+
+    Returns
+    -------
+    dict
+        Metrics (Beyond the thesis).
+    """
+    return run_case(controller, task, payload_kg, config, truth=truth)
+
+
+def run_grid(controllers, tasks, payloads, configs, scheduler=None, *, truth="nominal", n_workers=None,
+             name: str = "benchmark", progress: bool = True, cache_dir=None):
+    """The benchmark grid controllers × tasks × payloads × configurations on Dask (Beyond the thesis).
+
+    Parameters
+    ----------
+    controllers, tasks : sequence of str
+        Names in :data:`CONTROLLERS`, :data:`TASKS`.
+    payloads : sequence of float
+        Payloads, kg.
+    configs : sequence of str
+        Names in :data:`CONFIGS`.
+    scheduler : None, str or distributed.Client
+        ``None``: a local cluster (or ``$FLEXLIB_DASK_SCHEDULER``); an address; ``"synchronous"``.
+    truth : str or sequence of str
+        Truth variant(s) (:data:`TRUTHS`).
+    n_workers : int or None
+        Workers of the local cluster.
+    name : str
+        Sweep name (cache folder).
+    progress : bool
+        Progress bar.
+    cache_dir : path or None
+        Cache root (default ``build/cache/sweeps``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case: controller, task, payload_kg, config, truth, the metrics, ``ok``, ``error``.
+    """
+    from flexlib.workbook.sweep import run_sweep
+
+    truths = [truth] if isinstance(truth, str) else list(truth)
+    for label, names, valid in (("controllers", controllers, CONTROLLERS), ("tasks", tasks, TASKS),
+                                ("configs", configs, CONFIGS), ("truth", truths, TRUTHS)):
+        bad = [x for x in names if x not in valid]
+        if bad or not len(names):
+            raise ValueError(f"{label} must be a non-empty list of names from {sorted(valid)}, got {list(names)}")
+    cases = [{"controller": c, "task": t, "payload_kg": float(p), "config": g, "truth": tr}
+             for tr in truths for t in tasks for g in configs for p in payloads for c in controllers]
+    return run_sweep(grid_case, cases, scheduler=scheduler, n_workers=n_workers, name=name, progress=progress,
+                     cache_dir=cache_dir)
