@@ -29,11 +29,9 @@ def closed_loop_speed() -> None:
     def measure(t, y):
         return {"q": y[:n], "qd": y[N:N + n], "incl": C @ y[:N]}
 
-    Ja = B.plant.armature(model.arm)
-
     def run():
         ctrl.reset()
-        B.plant.closed_loop(model, Ja, ctrl, 5.0, y0, Ts=1e-3, measure=measure, torque_limit=sim["limits"])
+        B.plant.closed_loop(model, ctrl, 5.0, y0, Ts=1e-3, measure=measure, torque_limit=sim["limits"])
 
     wall = best_of(run, 3)
     print(f"closed loop PD, 5 s at 1 kHz (5000 samples, RK4, 2 modes/link): {wall * 1e3:.1f} ms wall = "

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field  # noqa: F401  (used by the sections below)
 
-import numpy as np  # noqa: F401
+import numpy as np
 
 GRAVITY = 9.81  # m/s^2, the value the thesis's simulations use
 
@@ -472,3 +472,32 @@ def lab_drives() -> DriveSpec:
     DriveSpec
     """
     return DriveSpec()
+
+
+def joint_armature(arm, drives: DriveSpec | None = None):
+    """Reflected rotor inertia ``J_m N²`` of each joint drive, kg m²: the armature on the joint coordinates.
+
+    Rotor inertias ``J_m`` are assumed (:class:`DriveSpec`, the thesis prints none), gear ratios ``N`` are those of
+    Table 4.3 (``arm.gear_ratio``). The one place it is computed; :class:`flexlib.models.amm.AssumedModesModel`
+    takes it as ``armature=``.
+
+    Parameters
+    ----------
+    arm : ArmParams
+        The arm (its ``n_links`` and ``gear_ratio``).
+    drives : DriveSpec, optional
+        Motor-side data (default :func:`lab_drives`).
+
+    Returns
+    -------
+    numpy.ndarray (n,)
+        kg m².
+
+    Examples
+    --------
+    >>> [round(float(j), 3) for j in joint_armature(three_link_arm())]
+    [3.237, 0.7, 0.061]
+    """
+    d = lab_drives() if drives is None else drives
+    n = int(arm.n_links)
+    return np.asarray(d.rotor_inertia, float)[:n] * np.asarray(arm.gear_ratio, float)[:n] ** 2

@@ -1,4 +1,6 @@
 """Assumed-modes dynamics (Paper C, Eqs. (C.41)-(C.68)): symbolic vs numeric, invariants, limits, bad input."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -322,3 +324,38 @@ def test_linearisation_poles_match_generalised_eigenproblem(arm, model):
     assert np.any(z[np.isfinite(z)].real > 1.0)
     with pytest.raises(ValueError, match="locked"):
         analysis.linearize(model, np.zeros(9), inputs=(1,), locked=(1,))
+
+
+def test_armature_on_the_joint_diagonal(arm, model):
+    """``armature=``: M + diag(J_a, 0) everywhere (mcg, energies, the kernels' right-hand side); bad input named."""
+    ja = fl.lab.joint_armature(arm)
+    ma = fl.amm.AssumedModesModel(arm, n_modes=2, modes=model.modes, backend="python", structural_damping=False,
+                                  armature=ja)
+    rng = np.random.default_rng(3)
+    q, qd = _random_state(rng)
+    M0, c0, g0 = model.mcg(q, qd)
+    M1, c1, g1 = ma.mcg(q, qd)
+    np.testing.assert_array_equal(M1, M0 + np.diag(np.r_[ja, np.zeros(6)]))   # exact: only the joint diagonal adds
+    np.testing.assert_array_equal(c1, c0)
+    np.testing.assert_array_equal(g1, g0)
+    e0, e1 = model.energy(q, qd), ma.energy(q, qd)
+    np.testing.assert_allclose(e1.kinetic - e0.kinetic, 0.5 * np.sum(ja * qd[:3] ** 2), rtol=1e-12)
+    tau = rng.normal(size=9)
+    y = np.r_[q, qd]
+    qdd = np.linalg.solve(M1, tau - c1 - g1 - model.k_diag * q - model.d_diag * qd)
+    np.testing.assert_allclose(ma.rhs(0.0, y, tau)[9:], qdd, rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(model.armature, np.zeros(3))
+    for bad in ([1.0, 2.0], [1.0, -1.0, 0.0], [np.nan, 0.0, 0.0]):
+        with pytest.raises(ValueError, match="armature"):
+            fl.amm.AssumedModesModel(arm, 2, modes=model.modes, backend="python", armature=bad)
+
+
+def test_energy_conserved_with_armature(arm):
+    """The rotor kinetic energy is part of T: the undamped model with an armature still conserves energy."""
+    arm2, modes = _two_link(arm)
+    arm2 = replace(arm2, joint_friction=(0.0, 0.0))
+    m = fl.amm.AssumedModesModel(arm2, 1, modes=modes, backend="python", structural_damping=False,
+                                 armature=[0.5, 0.2])
+    y0 = m.initial_state(q_r=[0.3, -0.2], q_f=[0.01, 0.02])
+    res = m.simulate(0.2, y0, dt=1e-2, method="DOP853", rtol=1e-11, atol=1e-13)
+    assert res.energy_drift() < 1e-8 and np.ptp(res.energies["kinetic"]) > 0.01

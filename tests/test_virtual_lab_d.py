@@ -116,7 +116,11 @@ def test_closed_loop_with_armature_is_stable_and_tracks():
     assert np.all(np.abs(run.y[-50:, model.N:model.N + 3]) < np.deg2rad(2.0))  # joints come to rest
     lim = np.asarray(fl.lab.three_link_arm(2.0).motor_peak_torque) * np.asarray(fl.lab.three_link_arm(2.0).gear_ratio)
     assert np.all(np.abs(run.tau).max(axis=0) <= lim + 1e-9)             # current limits respected
-    np.testing.assert_allclose(pd.armature_of(2.0), fl.benchmark.plant.armature(fl.lab.three_link_arm(2.0)))
+    arm = fl.lab.three_link_arm(2.0)                                     # the truth carries the drives' armature
+    np.testing.assert_array_equal(model.armature, fl.lab.joint_armature(arm))
+    np.testing.assert_allclose(model.armature, np.asarray(fl.lab.lab_drives().rotor_inertia) * np.square(arm.gear_ratio))
+    ds = fl.datasets.load("D_static_compensation")                       # and the dataset says which it used
+    np.testing.assert_allclose(ds.truth["closed_loop"]["armature_kg_m2"], model.armature, rtol=1e-12)
 
 
 def test_static_compensation_dataset_holds_the_closed_loop():

@@ -112,15 +112,14 @@ class Design:
 
     @property
     def armature_matrix(self) -> np.ndarray:
-        """``diag(J_m N²)``: the reflected rotor inertia the controller knows (:mod:`flexlib.benchmark.plant`).
+        """``diag(J_m N²)``: the reflected rotor inertia the controller knows (its design model's ``armature``).
 
         Returns
         -------
         ndarray (n, n)
         """
         if "Ja" not in self.cache:
-            from flexlib.control.loop import armature
-            self.cache["Ja"] = np.diag(armature(self.arm))
+            self.cache["Ja"] = np.diag(self.model.armature)
         return self.cache["Ja"]
 
     def gravity_along(self, q_path: np.ndarray, every: int = 10) -> np.ndarray:
@@ -417,10 +416,9 @@ def _linear_design(design: Design):
     q_t = design.ref.q_target
     qf_eq = m.static_equilibrium(q_t)
     q_eq = np.r_[q_t, qf_eq]
-    # the linearisation of flexlib.amm.analysis.linearize (A = [[0, I], [-M⁻¹(∂g/∂q + K), -M⁻¹D]]) with the
-    # armature added to M (the model has none)
+    # the linearisation of flexlib.amm.analysis.linearize (A = [[0, I], [-M⁻¹(∂g/∂q + K), -M⁻¹D]]); M holds the
+    # design model's armature on its joint diagonal
     M = m.mass_matrix(q_eq)
-    M[:n, :n] += design.armature_matrix
     dg = np.empty((N, N))
     for k in range(N):
         e = np.zeros(N)

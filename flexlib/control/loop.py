@@ -1,13 +1,11 @@
-"""The benchmark's truth plant: the assumed-modes arm (C.60) plus the motors' reflected rotor inertia (armature).
+"""The sampled-data closed loop on the assumed-modes arm (C.60), with the drives' armature (beyond the thesis).
 
-``AssumedModesModel`` has no joint-side rotor inertia: its hubs rotate with the frame at the *end* of the previous
-link, so the instantaneous inertia a joint torque sees is tiny (0.03 / 0.012 / 0.004 kg m^2 for joints 1-3 at the
-Paper D start) and no rate feedback sampled at 1 kHz is stable on it (K_d T_s / J must stay below about 2). The lab's
-motors add ``J_m N²`` = 3.2 / 0.70 / 0.061 kg m^2 at the joints (rotor inertias assumed in
-:func:`flexlib.lab.lab_drives`, gear ratios of Table 4.3), i.e. ``M + diag(J_a, 0)`` in (C.61). This module
-integrates exactly that, compiled (numba RK4 on the model's compiled ``mcg`` kernel, torque held over each sample),
-and runs the sampled-data loop like ``AssumedModesModel.simulate_closed_loop`` (same checks, same result layout).
-Beyond the thesis.
+The model carries the motors' reflected rotor inertia ``J_m N²`` as ``AssumedModesModel(..., armature=...)``
+(:func:`flexlib.lab.joint_armature`), i.e. ``M + diag(J_a, 0)`` in (C.61). Without it a joint torque sees only the
+small hub inertia (0.03 / 0.012 / 0.004 kg m^2 for joints 1-3 at the Paper D start), and no rate feedback sampled
+at 1 kHz is stable (K_d T_s / J must stay below about 2); the lab's motors add 3.2 / 0.70 / 0.061 kg m^2. This
+module integrates the held sample compiled (numba RK4 on the model's compiled ``mcg`` kernel) and runs the loop like
+``AssumedModesModel.simulate_closed_loop`` (same checks, same result layout).
 """
 from __future__ import annotations
 
@@ -16,26 +14,7 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["armature", "closed_loop"]
-
-
-def armature(arm) -> np.ndarray:
-    """Reflected rotor inertia ``J_m N²`` per joint (kg m^2): rotor inertia (assumed, ``lab_drives``) × gear² (Table 4.3).
-
-    Parameters
-    ----------
-    arm : ArmParams
-        Lab arm (gear ratios).
-
-    Returns
-    -------
-    ndarray (n,)
-        kg m^2.
-    """
-    from ..lab import lab_drives
-
-    n = arm.n_links
-    return np.asarray(lab_drives().rotor_inertia, float)[:n] * np.asarray(arm.gear_ratio, float)[:n] ** 2
+__all__ = ["closed_loop"]
 
 
 @lru_cache(maxsize=8)
@@ -95,16 +74,14 @@ def _hold_kernel(kern):
     return hold
 
 
-def closed_loop(model, Ja, controller, t_end: float, y0, *, Ts: float = 1e-3, measure=None, torque_limit=None,
+def closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, measure=None, torque_limit=None,
                 substeps: int = 1):
-    """Sampled-data closed loop on ``model`` with armature ``Ja``: measure, control, clip, hold, RK4 (compiled).
+    """Sampled-data closed loop on ``model`` (with its armature): measure, control, clip, hold, RK4 (compiled).
 
     Parameters
     ----------
     model : AssumedModesModel
-        Arm model (numba backend).
-    Ja : array_like (n,)
-        Joint armature (reflected rotor inertia), kg m^2 (>= 0).
+        Arm model (numba backend); its ``armature`` (reflected rotor inertia) is part of the plant.
     controller : callable
         ``controller(t, m) -> tau`` (n,), N m.
     t_end : float
@@ -139,7 +116,7 @@ def closed_loop(model, Ja, controller, t_end: float, y0, *, Ts: float = 1e-3, me
     Ts = positive("Ts", Ts)
     nsamp = _sim.check_step(Ts, t_end)
     substeps = count("substeps", substeps)
-    Ja = np.ascontiguousarray(np.broadcast_to(np.asarray(Ja, float), (n,)))
+    Ja = np.ascontiguousarray(model.armature, dtype=float)
     lim = None if torque_limit is None else np.broadcast_to(np.asarray(torque_limit, float), (n,)).copy()
     if model.backend != "numba":
         raise ValueError("closed_loop compiles its hold on the model's kernels: the model needs backend='numba'")

@@ -174,9 +174,9 @@ def sensor_kinematics(q, qd, qdd, *, lengths, n_modes, phi_a, dphi_a, phi_e, dph
 def truth_model(payload_kg: float = 2.0, q_r0_deg=Q0_DEG, n_modes: int = 3):
     """The truth arm: assumed-modes model with ``n_modes`` modes per link, modes frozen at ``q_r0_deg``.
 
-    Paper C's lab arm (Tables C.1-C.3) without rotors: the reflected rotor inertias ``N^2 J_m`` act on the joint
-    coordinates as an armature (``flexlib.benchmark.plant.armature``, added to the diagonal of M in (C.61) by
-    :func:`run_closed_loop`), not on the hubs, which turn with the previous link's tip slope.
+    Paper C's lab arm (Tables C.1-C.3) with the drives' reflected rotor inertias ``N^2 J_m`` on the joint
+    coordinates (``armature=`` :func:`flexlib.lab.joint_armature`, on the diagonal of M in (C.61)), not on the hubs,
+    which turn with the previous link's tip slope.
 
     Parameters
     ----------
@@ -193,7 +193,8 @@ def truth_model(payload_kg: float = 2.0, q_r0_deg=Q0_DEG, n_modes: int = 3):
     """
     from flexlib.models.amm import AssumedModesModel
 
-    return AssumedModesModel(lab.three_link_arm(payload_kg), n_modes=n_modes, q_r0=np.deg2rad(q_r0_deg))
+    arm = lab.three_link_arm(payload_kg)
+    return AssumedModesModel(arm, n_modes=n_modes, q_r0=np.deg2rad(q_r0_deg), armature=lab.joint_armature(arm))
 
 
 @dataclass
@@ -406,11 +407,11 @@ class ClosedLoopRun:
 
 
 def run_closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, substeps: int = 2, sensors=None,
-                    tau0=None, armature=None) -> ClosedLoopRun:
+                    tau0=None) -> ClosedLoopRun:
     """Truth arm + sensors + controller at the PLC rate on the benchmark plant (armature on the joints).
 
     The plant is :func:`flexlib.benchmark.plant.closed_loop`: the assumed-modes model (C.61) with
-    ``M + diag(J_a, 0)``, ``J_a = N^2 J_m`` (:func:`flexlib.benchmark.plant.armature`; rotor inertias assumed in
+    ``M + diag(J_a, 0)``, ``J_a = N^2 J_m`` (the model's ``armature``, :func:`flexlib.lab.joint_armature`; rotor inertias assumed in
     :func:`flexlib.lab.lab_drives`), compiled RK4, torque held over each period and clipped nowhere (the cascade
     limits its currents itself). Its ``measure`` step is the sensor suite: encoders, IMUs, tracker from the truth
     kinematics, with the acceleration taken as the mean over the last period, ``(q̇_k - q̇_{k-1}) / Ts`` (exact for
@@ -436,8 +437,6 @@ def run_closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, su
         Default: noisy sensors with seed 0.
     tau0 : array_like (n,), optional
         Unused (kept for callers of the earlier runner; the first sample starts at rest).
-    armature : array_like (n,), optional
-        Joint armature, kg m^2 (default ``flexlib.benchmark.plant.armature(model.arm)``).
 
     Returns
     -------
@@ -451,7 +450,6 @@ def run_closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, su
         sensors = SensorSuite(model, K, Ts, seed=0)
     if sensors.n_samples < K:
         raise ValueError(f"sensors.n_samples ({sensors.n_samples}) must cover the {K} samples of the run")
-    Ja = plant.armature(model.arm) if armature is None else np.broadcast_to(np.asarray(armature, float), (n,))
     rec = {k: np.zeros((K,) + sh) for k, sh in (("qdd", (N,)), ("q_enc", (n,)), ("acc", (n, 3)), ("gyr", (n, 3)),
                                                 ("trk", (2,)), ("refl", (2,)), ("f", (n, 2)), ("qcmd", (n,)),
                                                 ("dq", (n,)))}
@@ -481,7 +479,7 @@ def run_closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, su
         return tau
 
     control.__qualname__ = getattr(controller, "__qualname__", None) or type(controller).__name__
-    res = plant.closed_loop(model, Ja, control, t_end, y0, Ts=Ts, measure=measure, substeps=substeps)
+    res = plant.closed_loop(model, control, t_end, y0, Ts=Ts, measure=measure, substeps=substeps)
     y = np.hstack([res.q, res.qd])
     return ClosedLoopRun(t=res.t, y=y, qdd=rec["qdd"], tau=res.info["tau"], q_enc=rec["q_enc"],
                          imu_accel=rec["acc"], imu_gyro=rec["gyr"], tracker=rec["trk"], reflector=rec["refl"],
@@ -598,23 +596,6 @@ def _closed_loop_case(*, q0_deg, qf_deg, t_f, t_pre, t_post, compensate, seed, T
 
 _GAINS: dict = {}
 CL_T_PRE, CL_T_F, CL_T_POST, CL_DECIM = 0.5, 5.0, 4.5, 10
-
-
-def armature_of(payload_kg: float = 2.0) -> list:
-    """Joint armature ``N^2 J_m`` of the truth arm (kg m^2; J_m assumed in ``lab_drives``, N of Table 4.3).
-
-    Parameters
-    ----------
-    payload_kg : float
-        Payload mass, kg (does not change the armature; kept for symmetry with :func:`truth_model`).
-
-    Returns
-    -------
-    list of float (n,)
-    """
-    from flexlib.control import loop as plant
-
-    return [float(x) for x in plant.armature(lab.three_link_arm(payload_kg))]
 
 
 def _gains(arm, Ts):
@@ -844,7 +825,8 @@ def generate(data_root: Path, seed: int) -> list[str]:
         st["dq_estimate_rad"] = res["dq"]
         truth["states"][tag] = st
     cl = {"t_pre_s": CL_T_PRE, "t_f_s": CL_T_F, "t_post_s": CL_T_POST, "Ts_s": 1e-3, "decimation": CL_DECIM,
-          "substeps": 2, "tau_s": 0.5, "cutoff_hz": 0.1, "armature_kg_m2": armature_of(2.0)}
+          "substeps": 2, "tau_s": 0.5, "cutoff_hz": 0.1,
+          "armature_kg_m2": [float(j) for j in lab.joint_armature(lab.three_link_arm(2.0))]}
     for j, case in enumerate(("uncompensated", "compensated")):
         model, run, ref, sens = _closed_loop_case(q0_deg=Q0_DEG, qf_deg=QF_DEG, t_f=CL_T_F, t_pre=CL_T_PRE,
                                                   t_post=CL_T_POST, compensate=case == "compensated",

@@ -17,7 +17,8 @@ With ``backend="numba"`` every function of the generated module is compiled with
 
 Conventions
 -----------
-``theta`` is the packed model vector ``[p (N_PARAMS), k_diag (N), d_diag (N)]``: the parameter vector of
+``theta`` is the packed model vector ``[p (N_PARAMS), k_diag (N), d_diag (N), armature (N_LINKS)]`` (the
+armature, reflected rotor inertia, adds to the joint diagonal of M in (C.61)): the parameter vector of
 :func:`flexlib.amm.derivation.param_layout` followed by the diagonal stiffness K, Eqs. (C.65)-(C.66), and damping D,
 Eqs. (C.67)-(C.68). States are ``y = [q, q̇]`` (2N). A Butcher tableau is ``(A, b, c)``; stage ``i`` of a step of
 size h starting at t is evaluated at ``t + c[i] h``. Kernels that can fail return a status instead of raising (numba
@@ -293,7 +294,7 @@ def workspace(theta):
 
     Parameters
     ----------
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector ``[p, k_diag, d_diag]``.
 
     Returns
@@ -313,7 +314,7 @@ def accel_w(y, tau, theta, wk, out):
         State ``[q, q̇]`` [rad, m, rad/s, m/s].
     tau : numpy.ndarray, shape (N,)
         Generalised forces: joint torques [N m] followed by zeros (modal forces) [N].
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector ``[p, k_diag, d_diag]`` (K: Eqs. (C.65)-(C.66), D: Eqs. (C.67)-(C.68)).
     wk : tuple
         Workspace from :func:`workspace`.
@@ -329,6 +330,8 @@ def accel_w(y, tau, theta, wk, out):
     q = y[:N]
     qd = y[N:]
     mcg_w(q, qd, theta[:N_PARAMS], M, c, g, ws)
+    for i in range(N_LINKS):                 # reflected rotor inertia on the joint coordinates
+        M[i, i] += theta[N_PARAMS + 2 * N + i]
     for i in range(N):
         b[i] = tau[i] - c[i] - g[i] - theta[N_PARAMS + i] * q[i] - theta[N_PARAMS + N + i] * qd[i]
     ok = chol_solve(M, b, 0, N)
@@ -347,7 +350,7 @@ def rhs(y, tau, theta, out):
         State ``[q, q̇]`` [rad, m, rad/s, m/s].
     tau : numpy.ndarray, shape (N,)
         Generalised forces: joint torques [N m] followed by zeros for the modal coordinates.
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector ``[p, k_diag, d_diag]``.
     out : numpy.ndarray, shape (2N,)
         Output: the state derivative ``[q̇, q̈]``.
@@ -375,7 +378,7 @@ def rk_step(y, taus, h, A, bw, theta, wk, K, tmp):
         Butcher matrix (strictly lower triangular).
     bw : numpy.ndarray, shape (n_stages,)
         Butcher weights.
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector.
     wk : tuple
         Workspace from :func:`workspace`.
@@ -426,7 +429,7 @@ def rk_run(y0, h, nsteps, A, bw, tau_st, theta, Y):
         Butcher weights.
     tau_st : numpy.ndarray, shape (nsteps, n_stages, N)
         Generalised forces at every stage of every step [N m, N].
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector.
     Y : numpy.ndarray, shape (nsteps + 1, 2N)
         Output: ``Y[k] = y(k h)``.
@@ -471,7 +474,7 @@ def hold_step(y, tau_req, limit, h, nsteps, A, bw, theta, tau_app):
         Butcher matrix of the explicit method.
     bw : numpy.ndarray, shape (n_stages,)
         Butcher weights.
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector.
     tau_app : numpy.ndarray, shape (n_in,)
         Output: the applied (clipped) input [N m].
@@ -523,7 +526,7 @@ def prescribed_w(qr, qdr, qddr, yf, theta, wk, q, qd, out, tau_r):
         Prescribed joint accelerations [rad/s²].
     yf : numpy.ndarray, shape (2m,)
         Flexible state ``[q_f, q̇_f]`` [m, m/s] (m = N - n).
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector.
     wk : tuple
         Workspace from :func:`workspace`.
@@ -551,6 +554,8 @@ def prescribed_w(qr, qdr, qddr, yf, theta, wk, q, qd, out, tau_r):
         q[n + i] = yf[i]
         qd[n + i] = yf[m + i]
     mcg_w(q, qd, theta[:N_PARAMS], M, c, g, ws)
+    for i in range(n):                       # reflected rotor inertia on the joint coordinates
+        M[i, i] += theta[N_PARAMS + 2 * N + i]
     for i in range(n, N):
         s = -c[i] - g[i] - theta[N_PARAMS + i] * q[i] - theta[N_PARAMS + N + i] * qd[i]
         for j in range(n):
@@ -583,7 +588,7 @@ def prescribed_eval(qr, qdr, qddr, yf, theta, out, tau_r):
         Prescribed joint accelerations [rad/s²].
     yf : numpy.ndarray, shape (2m,)
         Flexible state ``[q_f, q̇_f]`` [m, m/s].
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector.
     out : numpy.ndarray, shape (2m,)
         Output: ``[q̇_f, q̈_f]``.
@@ -626,7 +631,7 @@ def prescribed_run(yf0, QR, QDR, QDDR, substeps, h, A, bw, cs, theta, YF, TAU):
         Butcher weights.
     cs : numpy.ndarray, shape (n_stages,)
         Butcher nodes c.
-    theta : numpy.ndarray, shape (N_PARAMS + 2 N,)
+    theta : numpy.ndarray, shape (N_PARAMS + 2 N + N_LINKS,)
         Packed model vector.
     YF : numpy.ndarray, shape (K, 2m)
         Output: ``[q_f, q̇_f]`` at every grid point.

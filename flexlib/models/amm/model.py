@@ -253,6 +253,11 @@ class AssumedModesModel:
         Include the link damping ζ (default True); joint friction b is always included.
     backend : {"numba", "python"}
         Compiled kernels (numba, cached on disk) or the plain generated Python code.
+    armature : array_like (n,), optional
+        Reflected rotor inertia ``J_m N²`` of each joint drive, kg m² (>= 0; default none): it adds to the joint
+        diagonal of the inertia matrix, ``M + diag(J_a, 0)`` in (C.61), in :meth:`mcg`, the energies and every
+        simulation. The lab's drives: :func:`flexlib.lab.joint_armature`. Beyond the thesis (Paper C's model has
+        no rotor inertia; its hubs turn with the frame at the end of the previous link).
 
     Examples
     --------
@@ -263,7 +268,7 @@ class AssumedModesModel:
     """
 
     def __init__(self, arm, n_modes: int = 2, q_r0=None, modes: Sequence | None = None, gravity=None,
-                 damping: str = "modal", structural_damping: bool = True, backend: str = "numba"):
+                 damping: str = "modal", structural_damping: bool = True, backend: str = "numba", armature=None):
         n = int(arm.n_links)
         symbolic._check_sizes(n, n_modes)
         if damping not in ("modal", "thesis"):
@@ -306,8 +311,14 @@ class AssumedModesModel:
             if structural_damping:
                 d[sl] = 2 * zeta * (np.sqrt(k[sl] * m_l) if damping == "modal" else np.sqrt(k[sl] / m_l))
         self.k_diag, self.d_diag = k, d
-        #: packed vector of every kernel: [params (layout of param_layout), K diagonal, D diagonal]
-        self.theta = np.concatenate([self.params, k, d])
+        ja = np.zeros(n) if armature is None else np.array(armature, dtype=float).ravel()
+        if ja.shape != (n,):
+            raise ValueError(f"armature must hold one reflected rotor inertia per joint ({n}), kg m^2, got {armature!r}")
+        #: reflected rotor inertia J_m N² per joint (kg m²), on the joint diagonal of M
+        self.armature = _nonneg("armature", ja)
+        self.armature.setflags(write=False)
+        #: packed vector of every kernel: [params (layout of param_layout), K diagonal, D diagonal, armature]
+        self.theta = np.concatenate([self.params, k, d, self.armature])
         self._fast = None          # compiled kernels, built on first use (see _jit)
 
     # ------------------------------------------------------------------------------------------- evaluation
@@ -390,6 +401,7 @@ class AssumedModesModel:
         c = np.empty(self.N)
         g = np.empty(self.N)
         self._gen.mcg(q, qd, self.params, M, c, g)
+        M[range(self.n_links), range(self.n_links)] += self.armature
         return M, c, g
 
     def mass_matrix(self, q) -> np.ndarray:
@@ -558,8 +570,10 @@ class AssumedModesModel:
         g = np.empty(self.N)
         zero = np.zeros(self.N)
         fn = self._fn_for(K)
+        joints = range(self.n_links)
         for k in range(K):
             fn.mcg(Q[k], zero, self.params, M, c, g)
+            M[joints, joints] += self.armature
             T[k] = 0.5 * QD[k] @ M @ QD[k]
             U[k] = fn.ug(Q[k], self.params)
         Ue = 0.5 * np.sum(self.k_diag * Q**2, axis=1)

@@ -23,7 +23,8 @@ import numpy as np
 
 from flexlib.control.controllers import CONTROLLERS, Design, inclination_matrix
 from .metrics import compute_metrics
-from flexlib.control.loop import armature, closed_loop
+from flexlib.control.loop import closed_loop
+from flexlib.lab import joint_armature
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
 
 __all__ = ["TRUTHS", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
@@ -130,11 +131,12 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     ref = task.reference(q_start, lengths, Ts)           # raises ValueError outside the workspace
     limits = torque_limits(arm_true)
     arm_design = lab_arm(payload if design_payload is None else design_payload, 1.0)
-    design_model = AssumedModesModel(arm_design, n_modes=2, q_r0=ref.q_target)
+    design_model = AssumedModesModel(arm_design, n_modes=2, q_r0=ref.q_target, armature=joint_armature(arm_design))
     design = Design(arm=arm_design, model=design_model, ref=ref, Ts=Ts, limits=limits,
                     payload_kg=payload if design_payload is None else design_payload)
     ctrl = factory(design)
     truth_model = design_model if (truth == "nominal") else AssumedModesModel(arm_true, n_modes=n_modes_truth,
+                                                                              armature=joint_armature(arm_true),
                                                                               q_r0=ref.q_target)
     N, n = truth_model.N, truth_model.n_links
     y0 = np.zeros(2 * N)
@@ -157,7 +159,7 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     out["substeps"] = substeps
     try:
         with np.errstate(all="ignore"):
-            run = closed_loop(truth_model, armature(arm_true), ctrl, task.duration_s, y0, Ts=Ts, measure=measure,
+            run = closed_loop(truth_model, ctrl, task.duration_s, y0, Ts=Ts, measure=measure,
                               torque_limit=limits, substeps=substeps)
     except FloatingPointError as exc:
         out.update(run=None, stable=False, reason=str(exc), tip=None)
