@@ -145,6 +145,20 @@ class FileResult:
     changes: list[str] = field(default_factory=list)
     note: str = ""
 
+    def tally(self, verdict: str, where: str) -> None:
+        """Count one compared cell or line; a change beyond tolerance is listed with ``where``."""
+        self.cells += 1
+        if verdict == "close":
+            self.close += 1
+        elif verdict == "digit":
+            self.digit += 1
+        elif verdict == "changed":
+            self.changes.append(where)
+
+    def finish(self) -> "FileResult":
+        self.verdict = "changed" if self.changes else ("within" if self.close or self.digit else "identical")
+        return self
+
 
 def _csv_rows(text: str) -> list[list[str]]:
     return list(csv.reader(io.StringIO(text)))
@@ -165,16 +179,9 @@ def compare_csv(path: str, old: str, new: str, rules: Rules) -> FileResult:
             res.changes.append(f"row {i}: {len(a)} cells -> {len(b)} cells")
             continue
         for col, x, y in zip(header, a, b):
-            res.cells += 1
             v, detail = compare_text(x, y, rules.for_cell(path, col))
-            if v == "close":
-                res.close += 1
-            elif v == "digit":
-                res.digit += 1
-            elif v == "changed":
-                res.changes.append(f"row {i} ({a[0]}), column {col!r}: {detail}")
-    res.verdict = "changed" if res.changes else ("within" if res.close or res.digit else "identical")
-    return res
+            res.tally(v, f"row {i} ({a[0]}), column {col!r}: {detail}")
+    return res.finish()
 
 
 def compare_lines(path: str, old: str, new: str, rules: Rules) -> FileResult:
@@ -183,16 +190,9 @@ def compare_lines(path: str, old: str, new: str, rules: Rules) -> FileResult:
     if len(lo) != len(ln):
         res.changes.append(f"{len(lo)} lines -> {len(ln)} lines")
     for i, (a, b) in enumerate(zip(lo, ln), start=1):
-        res.cells += 1
         v, detail = compare_text(a, b, rules.for_cell(path, None))
-        if v == "close":
-            res.close += 1
-        elif v == "digit":
-            res.digit += 1
-        elif v == "changed":
-            res.changes.append(f"line {i}: {detail[:300]}")
-    res.verdict = "changed" if res.changes else ("within" if res.close or res.digit else "identical")
-    return res
+        res.tally(v, f"line {i}: {detail[:300]}")
+    return res.finish()
 
 
 def compare_png(path: str, old: bytes, new: bytes) -> FileResult:
