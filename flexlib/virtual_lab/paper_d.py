@@ -10,7 +10,7 @@ Truth model (higher fidelity than the estimator's rigid-link assumption)
   sub-stepped at 8 kHz inside it. The reflected rotor inertias ``N^2 J_m`` (J_m assumed in
   :func:`flexlib.lab.lab_drives`) act on the *joint coordinates*, ``M + diag(J_a, 0)`` in (C.61): the rotor spins
   at ``N q̇_i`` relative to link i-1, so its kinetic energy is ``J_m N^2 q̇_i^2 / 2`` to within the slow
-  ``J_m`` share of the previous link's rotation. The plant is :func:`flexlib.benchmark.plant.closed_loop` (compiled
+  ``J_m`` share of the previous link's rotation. The plant is :func:`flexlib.control.loop.closed_loop` (compiled
   RK4, 2 sub-steps per 1 ms period: the highest mode, 531 Hz, needs ω h < 2.8). Lumping the rotors into the hubs
   instead (the earlier model) put 3.2 / 0.70 / 0.06 kg m^2 on the previous link's tip slope and the cascade went
   into a saturated limit cycle.
@@ -410,7 +410,7 @@ def run_closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, su
                     tau0=None) -> ClosedLoopRun:
     """Truth arm + sensors + controller at the PLC rate on the benchmark plant (armature on the joints).
 
-    The plant is :func:`flexlib.benchmark.plant.closed_loop`: the assumed-modes model (C.61) with
+    The plant is :func:`flexlib.control.loop.closed_loop`: the assumed-modes model (C.61) with
     ``M + diag(J_a, 0)``, ``J_a = N^2 J_m`` (the model's ``armature``, :func:`flexlib.lab.joint_armature`; rotor inertias assumed in
     :func:`flexlib.lab.lab_drives`), compiled RK4, torque held over each period and clipped nowhere (the cascade
     limits its currents itself). Its ``measure`` step is the sensor suite: encoders, IMUs, tracker from the truth
