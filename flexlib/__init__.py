@@ -21,9 +21,9 @@ from __future__ import annotations
 import importlib
 import importlib.abc
 import importlib.util
-import pkgutil
 import sys
 
+from ._lazy import lazy_submodules
 from .config import FAST, fast_mode
 from .workbook.plotting import save_table, savefig, use_style
 from .workbook.scorecard import Scorecard
@@ -46,7 +46,7 @@ ALIASES = {
     "explorer": "workbook.arm_explorer", "deflection": "workbook.deflection_explorer",
 }
 
-_SUBMODULES = {m.name for m in pkgutil.iter_modules(__path__)}
+_submodule, _submodule_names = lazy_submodules(__name__, __path__)
 
 
 def _target(fullname: str) -> str | None:
@@ -91,16 +91,14 @@ if not any(isinstance(f, _AliasFinder) for f in sys.meta_path):
 
 
 def __getattr__(name: str):
-    """Import a subpackage (``fl.models``) or an aliased module (``fl.lpm``) on first access."""
+    """Import an aliased module (``fl.lpm``) or a subpackage (``fl.models``) on first access."""
     if name in ALIASES:
         module = importlib.import_module(f"{__name__}.{ALIASES[name]}")
-    elif name in _SUBMODULES:
-        module = importlib.import_module(f".{name}", __name__)
     else:
-        raise AttributeError(f"module 'flexlib' has no attribute {name!r}")
+        module = _submodule(name)          # AttributeError for an unknown name
     globals()[name] = module
     return module
 
 
 def __dir__():
-    return sorted(set(globals()) | _SUBMODULES | {k for k in ALIASES if "." not in k})
+    return sorted(set(globals()) | set(_submodule_names()) | {k for k in ALIASES if "." not in k})

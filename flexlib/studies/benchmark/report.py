@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from flexlib.checks import count
+
 __all__ = ["FULL_GRID", "FAST_GRID", "ROBUST_GRID", "TABLE_NAME", "results_path", "notebook_grid", "figures",
            "best_and_worst", "summary", "unstable_cases"]
 
@@ -110,8 +112,7 @@ def unstable_cases(df, refine: int = 4):
 
     from .runner import simulate_case
 
-    if isinstance(refine, bool) or not isinstance(refine, (int, np.integer)) or refine < 2:
-        raise ValueError(f"refine must be an integer >= 2, got {refine!r}")
+    refine = count("refine", refine, minimum=2)
     bad = df[~(df["ok"].astype(bool) & df["stable"].fillna(False).astype(bool))]
     rows = []
     for _, row in bad.iterrows():
@@ -123,7 +124,7 @@ def unstable_cases(df, refine: int = 4):
             rec.update(stable_refined=False, fault="error")
         else:
             sim = simulate_case(row["controller"], row["task"], float(row["payload_kg"]), row["config"],
-                                truth=truth, substep_factor=int(refine))
+                                truth=truth, substep_factor=refine)
             rec["stable_refined"] = bool(sim["stable"])
             rec["fault"] = "integrator" if sim["stable"] else "controller"
         rows.append(rec)

@@ -23,6 +23,7 @@ import numpy as np
 
 from flexlib.control.controllers import CONTROLLERS, Design, inclination_matrix
 from .metrics import compute_metrics
+from flexlib.checks import count
 from flexlib.control.loop import closed_loop
 from flexlib.lab import joint_armature
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
@@ -120,8 +121,7 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     from flexlib.models.amm import AssumedModesModel
 
     factory, task, payload, q0 = _resolve(controller, task, payload_kg, config)
-    if isinstance(substep_factor, bool) or not isinstance(substep_factor, (int, np.integer)) or substep_factor < 1:
-        raise ValueError(f"substep_factor must be an integer >= 1, got {substep_factor!r}")
+    substep_factor = count("substep_factor", substep_factor)
     if truth not in TRUTHS:
         raise ValueError(f"truth must be one of {sorted(TRUTHS)}, got {truth!r}")
     ei, n_modes_truth, design_payload = TRUTHS[truth]
@@ -155,7 +155,7 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     # RK4 is stable for |lambda h| < 2.8 on the imaginary axis: sub-step the held sample so that the truth's stiffest
     # mode keeps omega h <= 2 (2 modes/link: one step at 1 ms; 3 modes/link: the 531 Hz mode needs two).
     omega_max = max(float(np.max(np.asarray(md.omega, float)[:truth_model.n_modes])) for md in truth_model.modes)
-    substeps = max(1, int(np.ceil(omega_max * Ts / 2.0))) * int(substep_factor)
+    substeps = max(1, int(np.ceil(omega_max * Ts / 2.0))) * substep_factor
     out["substeps"] = substeps
     try:
         with np.errstate(all="ignore"):
