@@ -7,7 +7,7 @@ import pytest
 import flexlib as fl
 
 ROOT = Path(fl.__file__).resolve().parent
-ROLES = {"models", "estimation", "control", "fusion", "studies", "virtual_lab", "workbook"}
+ROLES = {"models", "estimation", "control", "fusion", "studies", "virtual_lab", "workbook", "ingest"}
 TOP_MODULES = {"__init__.py", "_lazy.py", "config.py", "checks.py", "lab.py"}
 
 
@@ -94,3 +94,15 @@ def test_no_consumer_reads_a_private_attribute_of_the_model():
                   and not (isinstance(node.args[0], ast.Name) and node.args[0].id in ("self", "cls"))):
                 found.append(f"{name}:{node.lineno} getattr(..., {node.args[1].value!r})")
     assert not found, found
+
+
+def test_no_analysis_imports_the_ingest_writers():
+    """``flexlib.ingest`` writes ``data/`` from public recordings; analyses read the files, never the writers."""
+    offenders = []
+    for path in ROOT.rglob("*.py"):
+        if "ingest" in path.relative_to(ROOT).parts:
+            continue
+        text = path.read_text()
+        if "flexlib.ingest" in text or "from ..ingest" in text or "from .ingest" in text:
+            offenders.append(str(path.relative_to(ROOT)))
+    assert not offenders, offenders
