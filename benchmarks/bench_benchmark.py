@@ -17,25 +17,32 @@ from _timing import best_of
 
 
 def closed_loop_speed() -> None:
-    """One 5 s closed loop at 1 kHz with the joint PD (target: >= 50x real time, <= 0.1 s wall)."""
+    """One 5 s closed loop at 1 kHz per controller: the compiled loop alone, ``run_case`` end to end, and the same
+    PD law as a Python controller on the same loop (the baseline). Targets: loop >= 100x, end to end >= 50x."""
     B = fl.benchmark
     task = B.Task("hold5", "joint", duration_s=5.0, move_s=2.0, joint_delta=tuple(np.radians([10, -10, 10])))
-    sim = B.simulate_case("pd", task, 2.0, "D_start")   # compiles the kernels once
-    model, ctrl = sim["truth_model"], sim["controller"]
-    y0 = np.r_[sim["run"].q[0], sim["run"].qd[0]]
-    n, N = model.n_links, model.N
-    C = B.controllers.inclination_matrix(model)
+    for name in B.CONTROLLERS:
+        sim = B.simulate_case(name, task, 2.0, "D_start")   # compiles (or loads) the kernels once
+        model, ctrl = sim["truth_model"], sim["controller"]
+        y0 = np.r_[sim["run"].q[0], sim["run"].qd[0]]
+        sensor = fl.control.loop.JointSensor(model, B.controllers.inclination_matrix(model))
 
-    def measure(t, y):
-        return {"q": y[:n], "qd": y[N:N + n], "incl": C @ y[:N]}
+        def run():
+            ctrl.reset()
+            fl.control.loop.closed_loop(model, ctrl, 5.0, y0, Ts=1e-3, sensor=sensor, torque_limit=sim["limits"])
 
-    def run():
-        ctrl.reset()
-        B.plant.closed_loop(model, ctrl, 5.0, y0, Ts=1e-3, measure=measure, torque_limit=sim["limits"])
-
-    wall = best_of(run, 3)
-    print(f"closed loop PD, 5 s at 1 kHz (5000 samples, RK4, 2 modes/link): {wall * 1e3:.1f} ms wall = "
-          f"{5.0 / wall:.0f}x real time (target >= 50x)")
+        loop = best_of(run, 3)
+        e2e = best_of(lambda: B.run_case(name, task, 2.0, "D_start"), 3)
+        line = (f"{name:13s} 5 s at 1 kHz: compiled loop {loop * 1e3:6.1f} ms = {5.0 / loop:5.0f}x real time "
+                f"(target >= 100x); run_case end to end {e2e * 1e3:6.1f} ms = {5.0 / e2e:4.0f}x (target >= 50x)")
+        if name == "pd":
+            py = lambda t, m: ctrl(t, m)                      # noqa: E731 -- same law, called from Python
+            py.__qualname__ = "python-pd"
+            ctrl.reset()
+            slow = best_of(lambda: (ctrl.reset(), fl.control.loop.closed_loop(
+                model, py, 5.0, y0, Ts=1e-3, sensor=sensor, torque_limit=sim["limits"])), 3)
+            line += f"; Python controller on the same loop {slow * 1e3:.0f} ms (ratio {slow / loop:.1f})"
+        print(line)
 
 
 def lookup_speed() -> None:

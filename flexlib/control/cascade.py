@@ -26,12 +26,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
+import numba
 import numpy as np
 
 from flexlib.checks import positive
+from flexlib.control.loop import CompiledController
+from flexlib.estimation import imu
+from flexlib.estimation.stream import complementary_alpha_of, deflection_step, lowpass_beta, tilt_step
 
 __all__ = ["CascadeGains", "UnstableLoopError", "joint_inertia_range", "design_cascade", "verify_gains",
-           "CascadeController", "DeflectionCompensator", "encoder_quantise"]
+           "CascadeController", "DeflectionCompensator", "InclinationCompensator", "encoder_quantise"]
 
 
 class UnstableLoopError(ValueError):
@@ -338,80 +342,104 @@ def encoder_quantise(q, gear_ratio, bits: int):
     return np.round(np.asarray(q, float) / res) * res
 
 
-_CURRENT_KERNEL = None
-_VELOCITY_KERNEL = None
+@numba.njit(cache=True)
+def _velocity_step(q, qd, q_cmd, ff, kpp, kpv, kiv, vint, gain_t, i_max, Ts, iref_delayed, i_ref):
+    """P position + PI velocity step of Fig. D.3 with current limit and conditional-integration anti-windup."""
+    for j in range(q.shape[0]):
+        e_v = kpp[j] * (q_cmd[j] - q[j]) + ff[j] - qd[j]
+        tau_ref = kpv[j] * e_v + vint[j]
+        ir = tau_ref / gain_t[j]
+        sat = abs(ir) > i_max[j]
+        ir = min(max(ir, -i_max[j]), i_max[j])
+        if not (sat and np.sign(e_v) == np.sign(tau_ref)):
+            vint[j] = vint[j] + kiv[j] * Ts * e_v
+        i_ref[j] = ir
+        iref_delayed[j] = ir
 
 
-def _velocity_kernel():
-    """Compiled P position + PI velocity step of Fig. D.3 with current limit and anti-windup (numba)."""
-    global _VELOCITY_KERNEL
-    if _VELOCITY_KERNEL is None:
-        import numba
-
-        @numba.njit(cache=True)
-        def run(q, qd, q_cmd, ff, kpp, kpv, kiv, vint, gain_t, i_max, Ts, iref_delayed, i_ref):
-            for j in range(q.shape[0]):
-                e_v = kpp[j] * (q_cmd[j] - q[j]) + ff[j] - qd[j]
-                tau_ref = kpv[j] * e_v + vint[j]
-                ir = tau_ref / gain_t[j]
-                sat = abs(ir) > i_max[j]
-                ir = min(max(ir, -i_max[j]), i_max[j])
-                if not (sat and np.sign(e_v) == np.sign(tau_ref)):
-                    vint[j] = vint[j] + kiv[j] * Ts * e_v
-                i_ref[j] = ir
-                iref_delayed[j] = ir
-
-        _VELOCITY_KERNEL = run
-    return _VELOCITY_KERNEL
+@numba.njit(cache=True)
+def _current_step(i_state, integ, i_ref, kp, ki, R, L, n_sub, Tc, i_avg):
+    """The PI current loops sub-stepped over one PLC period (exact ZOH of L di/dt = u - R i); mean current out."""
+    for j in range(i_state.shape[0]):
+        a = np.exp(-R[j] / L[j] * Tc)
+        b = (1.0 - a) / R[j]
+        i_avg[j] = 0.0
+        for _ in range(n_sub):
+            e = i_ref[j] - i_state[j]
+            integ[j] += ki[j] * Tc * e
+            u = kp[j] * e + integ[j]
+            i_state[j] = a * i_state[j] + b * u
+            i_avg[j] += i_state[j] / n_sub
 
 
-def _current_kernel():
-    """Compiled sub-stepping of the PI current loops over one PLC period (numba)."""
-    global _CURRENT_KERNEL
-    if _CURRENT_KERNEL is None:
-        import numba
+#: compensation modes of the compiled cascade step
+COMP_NONE, COMP_INCLINATION, COMP_IMU = 0, 1, 2
 
-        @numba.njit(cache=True)
-        def run(i_state, integ, i_ref, omega_m, kp, ki, R, L, Kt, n_sub, Tc):
-            n = i_state.shape[0]
-            i_avg = np.zeros(n)
-            for j in range(n):
-                a = np.exp(-R[j] / L[j] * Tc)
-                b = (1.0 - a) / R[j]
-                for _ in range(n_sub):
-                    e = i_ref[j] - i_state[j]
-                    integ[j] += ki[j] * Tc * e
-                    u = kp[j] * e + integ[j]
-                    # exact ZOH step of L di/dt = u - R i - Kt w over one current period
-                    i_state[j] = a * i_state[j] + b * (u - Kt[j] * omega_m[j])
-                    i_avg[j] += i_state[j] / n_sub
-            return i_avg
 
-        _CURRENT_KERNEL = run
-    return _CURRENT_KERNEL
+@numba.njit(cache=True)
+def _cascade_step(k, m, P, S, tau, log):
+    """One PLC sample of Fig. D.3 with the streaming deflection estimate (D.4)-(D.11); state S, log [q_cmd, Δq̂]."""
+    (kpp, kpv, kiv, gain_t, i_max, kpc, kic, R, L, res, Qd, QDd, cpar, induced, scal) = P
+    n = kpp.size
+    Ts, Tc, n_sub, ff_on = scal[0], scal[1], int(scal[2]), scal[3] > 0.0
+    mode, alpha, beta, gain, wrap = int(cpar[0]), cpar[1], cpar[2], cpar[3], cpar[4] > 0.0
+    vint, ist, cint, ird = S[0:n], S[n:2 * n], S[2 * n:3 * n], S[3 * n:4 * n]
+    theta, lp, flags = S[4 * n:5 * n], S[5 * n:6 * n], S[6 * n:6 * n + 2]
+    w = S[6 * n + 2:]                             # scratch: q, dq, q_cmd, ff, i_apply, i_ref, i_avg
+    q, dq, q_cmd, ff, i_apply, i_ref, i_avg = (w[0:n], w[n:2 * n], w[2 * n:3 * n], w[3 * n:4 * n],
+                                               w[4 * n:5 * n], w[5 * n:6 * n], w[6 * n:7 * n])
+    kr = min(k, Qd.shape[0] - 1)
+    for j in range(n):
+        q[j] = m[j]
+        if res[j] > 0.0:
+            q[j] = np.round(m[j] / res[j]) * res[j]          # encoder_quantise
+        dq[j] = 0.0
+    if mode == COMP_INCLINATION:
+        deflection_step(m[2 * n:3 * n], m[0:n], beta, wrap, lp, flags[1] > 0.0, gain, dq)
+        flags[1] = 1.0
+    elif mode == COMP_IMU:
+        ki = min(k, induced.shape[0] - 1)
+        tilt_step(m[2 * n:5 * n], m[5 * n:8 * n], induced[ki], alpha, Ts, theta, flags[0] > 0.0)
+        flags[0] = 1.0
+        deflection_step(theta, m[0:n], beta, wrap, lp, flags[1] > 0.0, gain, dq)
+        flags[1] = 1.0
+    for j in range(n):
+        q_cmd[j] = Qd[kr, j] - dq[j]                         # compensation at the position level (Fig. D.3)
+        ff[j] = QDd[kr, j] if ff_on else 0.0
+        i_apply[j] = ird[j]                                  # one PLC sample of delay to the drive
+    _velocity_step(q, m[n:2 * n], q_cmd, ff, kpp, kpv, kiv, vint, gain_t, i_max, Ts, ird, i_ref)
+    _current_step(ist, cint, i_apply, kpc, kic, R, L, n_sub, Tc, i_avg)
+    for j in range(n):
+        tau[j] = gain_t[j] * i_avg[j]
+        log[j] = q_cmd[j]
+        log[n + j] = dq[j]
 
 
 _VERIFIED: dict = {}
 
 
-class CascadeController:
+class CascadeController(CompiledController):
     """Per-joint cascade of Fig. D.3 at the PLC rate: P position, PI velocity, PI current (drive), with limits.
 
     Call it once per PLC period: ``tau = ctrl(t, measurement)`` returns the link-side joint torques (N m) to hold
     over the next period. The position reference is ``q_d(t) - Δq̂`` when a ``compensation`` is given (Sec. D.3.3).
+    The controller is one compiled step (:class:`flexlib.control.loop.Step`): in :func:`flexlib.control.loop.
+    closed_loop` the whole loop runs compiled; a call from Python runs the same step for one sample.
 
     Parameters
     ----------
     arm : ArmParams
         Lab arm (gear ratios, torque constants and limits of Tables 4.2, 4.3).
-    reference : callable
-        ``reference(t) -> (q_d, qd_d, qdd_d)`` arrays (n,), rad, rad/s, rad/s^2 (e.g. the quintic (D.3)).
+    reference : Reference or callable
+        The sampled reference (an object with arrays ``q``, ``qd`` (K, n) on the PLC grid, e.g. a benchmark
+        ``Reference``) or ``reference(t) -> (q_d, qd_d, qdd_d)`` arrays (n,), rad, rad/s, rad/s^2 (e.g. the quintic
+        (D.3)), tabulated on ``k Ts`` up to ``t_end`` when given (else evaluated per call, Python only).
     gains : CascadeGains, optional
         Default: :func:`design_cascade` with ``Ts``.
     Ts : float
         PLC sample period, s.
-    compensation : DeflectionCompensator, optional
-        Static deflection compensation (Eq. (D.4) from the IMUs); None = uncompensated.
+    compensation : DeflectionCompensator or InclinationCompensator, optional
+        Static deflection compensation (Eq. (D.4)); None = uncompensated.
     drives : DriveSpec, optional
         Motor-side assumptions (default :func:`flexlib.lab.lab_drives`).
     velocity_feedforward : bool
@@ -420,22 +448,24 @@ class CascadeController:
         Joint torques held before t = 0 (the gravity load), used to preload the velocity integrators.
     quantise : bool
         Quantise the measured joint angles with the motor encoder (:func:`encoder_quantise`).
+    t_end : float, optional
+        Last time of a callable reference to tabulate, s.
 
     Notes
     -----
     ``measurement`` is a mapping with ``"q"`` (joint angles, rad) and ``"qd"`` (rad/s); the compensation also
-    reads ``"imu_accel"`` (n, 3) m/s^2 and ``"imu_gyro"`` (n, 3) rad/s in the accelerometer frames of (D.11).
-    After each call ``last`` holds the internal signals (commanded position, current, compensation).
+    reads ``"incl"`` (n,) rad (:class:`InclinationCompensator`) or ``"imu_accel"`` (n, 3) m/s^2 and ``"imu_gyro"``
+    (n, 3) rad/s in the accelerometer frames of (D.11) (:class:`DeflectionCompensator`). After each Python call
+    ``last`` holds the commanded position ``q_cmd`` and the compensation ``dq_hat``.
     """
 
-    def __init__(self, arm, reference: Callable, *, gains: CascadeGains | None = None, Ts: float = 1e-3,
+    def __init__(self, arm, reference, *, gains: CascadeGains | None = None, Ts: float = 1e-3,
                  compensation=None, drives=None, velocity_feedforward: bool = True, tau_hold=None,
-                 quantise: bool = True):
+                 quantise: bool = True, t_end=None):
         self.arm = arm
-        self.n = arm.n_links
+        self.n = n = arm.n_links
         self.Ts = positive("Ts", Ts)
-        if not callable(reference):
-            raise ValueError("reference must be callable: reference(t) -> (q_d, qd_d, qdd_d)")
+        table = _reference_table(reference, self.Ts, t_end)
         self.reference = reference
         self.gains = design_cascade(arm, Ts=Ts, drives=drives) if gains is None else gains
         if abs(self.gains.Ts - self.Ts) > 1e-15:
@@ -454,31 +484,67 @@ class CascadeController:
         self.compensation = compensation
         self.velocity_feedforward = bool(velocity_feedforward)
         self.quantise = bool(quantise)
-        self.tau_hold = np.zeros(self.n) if tau_hold is None else np.asarray(tau_hold, float).reshape(self.n)
+        self.tau_hold = np.zeros(n) if tau_hold is None else np.asarray(tau_hold, float).reshape(n)
         g = self.gains
-        self._kpc, self._kic = np.asarray(g.kp_current), np.asarray(g.ki_current)
-        self._kpv, self._kiv, self._kpp = np.asarray(g.kp_velocity), np.asarray(g.ki_velocity), np.asarray(g.kp_position)
-        self._n_sub = int(round(self.Ts / g.current_period))
-        self._gain_t = self.eta * self.N * self.Kt
-        self._zeros = np.zeros(self.n)
-        self._kernel = _current_kernel()
-        self.reset()
+        gain_t = self.eta * self.N * self.Kt
+        res = 2 * np.pi / (np.asarray(self.N, float) * 2.0 ** self.drives.encoder_bits) if self.quantise \
+            else np.zeros(n)
+        self._live = table is None
+        Qd, QDd = (np.zeros((1, n)), np.zeros((1, n))) if table is None else table
+        comp = compensation
+        cpar = np.zeros(5) if comp is None else comp.parameters()
+        induced = np.zeros((1, n, 3)) if comp is None else comp.induced_table(n)
+        n_sub = int(round(self.Ts / g.current_period))
+        scal = np.array([self.Ts, g.current_period, n_sub, 1.0 if self.velocity_feedforward else 0.0])
+        params = tuple(np.ascontiguousarray(x, dtype=float) for x in (
+            g.kp_position, g.kp_velocity, g.ki_velocity, gain_t, self.i_max, g.kp_current, g.ki_current, self.R,
+            self.L, res, Qd, QDd, cpar, induced, scal))
+        i0 = self.tau_hold / gain_t
+        state0 = np.concatenate([self.tau_hold, i0, self.R * i0, i0, np.zeros(2 * n + 2), np.zeros(7 * n)])
+        self._set_step(_cascade_step, params, state0, n, 2 * n)
+        self._meas_kind = 0 if comp is None else comp.mode
 
-    def reset(self) -> None:
-        """Zero the loop states of Fig. D.3; the velocity integrators hold ``tau_hold``, the currents its value.
+    def log_names(self) -> list:
+        """The logged signals: commanded position and deflection estimate (n each), rad. Beyond the thesis.
 
         Returns
         -------
-        None
+        list of str
         """
-        i0 = self.tau_hold / (self.eta * self.N * self.Kt)
-        self._vint = self.tau_hold.copy()
-        self._i = i0.copy()
-        self._cint = self.R * i0                     # steady state at rest: u = R i
-        self._iref_delayed = i0.copy()
-        self.last: dict = {}
-        if self.compensation is not None:
-            self.compensation.reset()
+        return ["q_cmd", "dq_hat"]
+
+    @property
+    def compiled_ready(self) -> bool:
+        """True when the reference (and the compensation's induced accelerations) are tabulated for the loop.
+
+        Returns
+        -------
+        bool
+        """
+        return not self._live and (self.compensation is None or self.compensation.tabulated)
+
+    def pack(self, m) -> np.ndarray:
+        """Measurement row ``[q, q̇, (θ | a (3n), ω (3n))]`` of the compiled step from a mapping. Beyond the thesis.
+
+        Parameters
+        ----------
+        m : mapping
+            ``"q"``, ``"qd"`` and the compensation's inputs.
+
+        Returns
+        -------
+        ndarray
+        """
+        q = np.asarray(m["q"], float)
+        qd = np.asarray(m["qd"], float)
+        if q.shape != (self.n,) or qd.shape != (self.n,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise ValueError(f"measurement 'q' and 'qd' must be {self.n} finite values, got {q!r}, {qd!r}")
+        parts = [q, qd]
+        if self._meas_kind == COMP_INCLINATION:
+            parts.append(np.asarray(m["incl"], float))
+        elif self._meas_kind == COMP_IMU:
+            parts += [np.asarray(m["imu_accel"], float).ravel(), np.asarray(m["imu_gyro"], float).ravel()]
+        return np.concatenate(parts)
 
     def __call__(self, t: float, measurement: Mapping) -> np.ndarray:
         """One PLC period: read the measurement, update the loops, return the joint torques (N m, link side).
@@ -488,45 +554,131 @@ class CascadeController:
         t : float
             Time of the sample, s.
         measurement : mapping
-            ``"q"``, ``"qd"`` (n,) and, for the compensation, ``"imu_accel"``, ``"imu_gyro"`` (n, 3).
+            ``"q"``, ``"qd"`` (n,) and, for the compensation, ``"incl"`` or ``"imu_accel"``, ``"imu_gyro"``.
 
         Returns
         -------
         ndarray (n,)
             Average joint torque over the coming period, N m (Fig. D.3 output through the gearbox).
         """
-        q = np.asarray(measurement["q"], float)
-        qd = np.asarray(measurement["qd"], float)
-        if q.shape != (self.n,) or qd.shape != (self.n,) or not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            raise ValueError(f"measurement 'q' and 'qd' must be {self.n} finite values, got {q!r}, {qd!r}")
-        if self.quantise:
-            q = encoder_quantise(q, self.N, self.drives.encoder_bits)
-        q_d, qd_d, qdd_d = (np.asarray(x, float) for x in self.reference(t))
-        dq = np.zeros(self.n)
-        if self.compensation is not None:
-            dq = self.compensation(t, measurement, (q_d, qd_d, qdd_d))
-        q_cmd = q_d - dq                                           # compensation at the position level (Fig. D.3)
-        ff = qd_d if self.velocity_feedforward else self._zeros
-        # P position + PI velocity with conditional integration (anti-windup: no integration while saturated in
-        # the direction of the error), current limit, one PLC sample of delay to the drive (compiled, in place)
-        i_apply = self._iref_delayed.copy()
-        i_ref = np.empty(self.n)
-        _velocity_kernel()(q, qd, q_cmd, ff, self._kpp, self._kpv, self._kiv, self._vint, self._gain_t, self.i_max,
-                           self.Ts, self._iref_delayed, i_ref)
-        i_avg = self._kernel(self._i, self._cint, i_apply, self._zeros, self._kpc, self._kic, self.R, self.L,
-                             self.Kt, self._n_sub, self.gains.current_period)
-        tau = self.eta * self.N * self.Kt * i_avg
-        self.last = {"q_cmd": q_cmd, "dq_hat": dq, "i_ref": i_ref, "current": i_avg, "tau": tau}
+        P = self.step.params
+        if self._live:                                   # a callable reference without a table: this sample only
+            q_d, qd_d, _ = (np.asarray(x, float) for x in self.reference(t))
+            P[10][0], P[11][0] = q_d, qd_d
+        comp = self.compensation
+        if comp is not None and not comp.tabulated:      # induced accelerations of this sample only
+            P[13][0] = comp.induced_now(t, measurement, self.reference)
+        tau = super().__call__(t, self.pack(measurement))
+        if comp is not None:
+            comp.last = {"dq_hat": self.last["dq_hat"].copy(), "theta": self.step.state[4 * self.n:5 * self.n].copy()}
+        self.last["tau"] = tau.copy()
         return tau
+
+
+def _reference_table(reference, Ts: float, t_end):
+    """(Q_d, Q̇_d) on the PLC grid from a sampled reference or a callable (None: evaluate per call)."""
+    if hasattr(reference, "q") and hasattr(reference, "qd") and not callable(getattr(reference, "q")):
+        return np.asarray(reference.q, float), np.asarray(reference.qd, float)
+    if not callable(reference):
+        raise ValueError("reference must be a sampled Reference or callable: reference(t) -> (q_d, qd_d, qdd_d)")
+    if t_end is None:
+        return None
+    t = np.arange(int(round(positive("t_end", t_end) / Ts)) + 1) * Ts
+    R = [reference(tk) for tk in t]
+    return (np.array([np.asarray(r[0], float) for r in R]), np.array([np.asarray(r[1], float) for r in R]))
+
+
+class InclinationCompensator:
+    """Static deflection estimate Δq̂ (Eq. (D.4)) from measured link-end inclinations, first-order low-passed.
+
+    ``Δq_i = θ_i - (q_i + θ_{i-1})`` (θ_0 = 0) is the elastic slope of link i at its end; the thesis low-passes it
+    (0.1 Hz, Sec. D.4); the benchmark uses 0.5 Hz so that it acts within its few-second tasks (stated deviation).
+    Steps 4-5 of the streaming estimator (:func:`flexlib.estimation.stream.deflection_step`).
+
+    Parameters
+    ----------
+    Ts : float
+        Sample period, s.
+    cutoff_hz : float
+        Low-pass cut-off, Hz.
+    """
+
+    mode = COMP_INCLINATION
+    tabulated = True
+
+    def __init__(self, Ts: float, cutoff_hz: float = 0.5):
+        self.Ts = positive("Ts", Ts)
+        self.beta = lowpass_beta(positive("cutoff_hz", cutoff_hz), self.Ts)
+        self.reset()
+
+    def parameters(self) -> np.ndarray:
+        """``[mode, α, β, gain, wrap]`` of the compiled cascade step. Beyond the thesis.
+
+        Returns
+        -------
+        ndarray (5,)
+        """
+        return np.array([COMP_INCLINATION, 0.0, self.beta, 1.0, 0.0])
+
+    def induced_table(self, n: int) -> np.ndarray:
+        """No induced accelerations (the inclination is given). Beyond the thesis.
+
+        Parameters
+        ----------
+        n : int
+            Number of links.
+
+        Returns
+        -------
+        ndarray (1, n, 3)
+        """
+        return np.zeros((1, n, 3))
+
+    def reset(self) -> None:
+        """Forget the filter state (Beyond the thesis).
+
+        Returns
+        -------
+        None
+        """
+        self._lp = None
+        self._started = False
+        self.last: dict = {}
+
+    def __call__(self, t: float, m, reference=None) -> np.ndarray:
+        """Δq̂ (n,) rad at sample time t (standalone use; inside the cascade the compiled step does the same).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        m : mapping
+            Measurement with ``q`` and ``incl``.
+        reference : tuple, optional
+            Unused.
+
+        Returns
+        -------
+        ndarray (n,)
+        """
+        th = np.ascontiguousarray(m["incl"], dtype=float)
+        q = np.ascontiguousarray(m["q"], dtype=float)
+        if self._lp is None:
+            self._lp = np.zeros(th.size)
+        out = np.empty(th.size)
+        deflection_step(th, q, self.beta, False, self._lp, self._started, 1.0, out)
+        self._started = True
+        return out
 
 
 class DeflectionCompensator:
     """Online static deflection estimate Δq̂ from the link IMUs, Eqs. (D.4)-(D.11), for the controller.
 
     Per PLC sample: subtract the joint-induced acceleration (rigid recursion (D.7)-(D.11) with zero gravity,
-    ``fl.imu.accelerometer_readings``, evaluated on the planned motion ``(q_d, qd_d, qdd_d)``), compute the
+    ``fl.imu.joint_induced_acceleration``, evaluated on the planned motion ``(q_d, qd_d, qdd_d)``), compute the
     accelerometer inclination (D.5), fuse it with the gyro rate in the complementary filter (D.6), form the
-    deflection (D.4) and low-pass it (first order, 0.1 Hz in Sec. D.4).
+    deflection (D.4) and low-pass it (first order, 0.1 Hz in Sec. D.4): the streaming estimator of
+    :mod:`flexlib.estimation.stream`, which the cascade runs inside its compiled step.
 
     Parameters
     ----------
@@ -543,7 +695,7 @@ class DeflectionCompensator:
     induced : {"reference", "measured", "none"}
         Joint motion used for the induced-acceleration compensation: the planned (q_d, qd_d, qdd_d) (tabulated on
         the PLC grid by :meth:`precompute`, or evaluated per sample), the measured (q, qd) with the planned
-        acceleration (one evaluation per sample, slow), or no compensation.
+        acceleration (one evaluation per sample, Python), or no compensation.
     gain : float
         Fraction of the estimate applied (1 = the thesis's ``w'_ie ≈ Δq_i``).
 
@@ -551,6 +703,8 @@ class DeflectionCompensator:
     -------
     Calling the object returns Δq̂ (n,) rad.
     """
+
+    mode = COMP_IMU
 
     def __init__(self, lengths, offsets, *, Ts: float = 1e-3, tau: float = 0.5, cutoff_hz: float = 0.1,
                  induced: str = "reference", gain: float = 1.0):
@@ -564,10 +718,45 @@ class DeflectionCompensator:
         if induced not in ("reference", "measured", "none"):
             raise ValueError(f"induced must be 'reference', 'measured' or 'none', got {induced!r}")
         self.cutoff_hz, self.induced, self.gain = fc, induced, float(gain)
-        self.alpha = self.tau / (self.tau + self.Ts)             # (D.6)
+        self.alpha = complementary_alpha_of(self.tau, self.Ts)      # (D.6)
         self._table = None
-        self.beta_lp = 1.0 - np.exp(-2 * np.pi * fc * self.Ts)  # first-order low-pass, exact pole
+        self.beta_lp = lowpass_beta(fc, self.Ts)                   # first-order low-pass, exact pole
         self.reset()
+
+    @property
+    def tabulated(self) -> bool:
+        """True when every sample's induced acceleration is known beforehand (compiled loop possible).
+
+        Returns
+        -------
+        bool
+        """
+        return self.induced == "none" or (self.induced == "reference" and self._table is not None)
+
+    def parameters(self) -> np.ndarray:
+        """``[mode, α, β, gain, wrap]`` of the compiled cascade step. Beyond the thesis.
+
+        Returns
+        -------
+        ndarray (5,)
+        """
+        return np.array([COMP_IMU, self.alpha, self.beta_lp, self.gain, 1.0])
+
+    def induced_table(self, n: int) -> np.ndarray:
+        """The tabulated induced accelerations (K, n, 3), m/s^2, or one zero row (none / per-sample). Beyond the thesis.
+
+        Parameters
+        ----------
+        n : int
+            Number of links.
+
+        Returns
+        -------
+        ndarray
+        """
+        if self.induced == "reference" and self._table is not None:
+            return np.ascontiguousarray(self._table, dtype=float)
+        return np.zeros((1, n, 3))
 
     def reset(self) -> None:
         """Forget the filter states of Eq. (D.6) and the low-pass (the next sample initialises them).
@@ -576,14 +765,38 @@ class DeflectionCompensator:
         -------
         None
         """
-        self._theta = None
-        self._lp = None
+        n = self.lengths.size
+        self._theta, self._lp, self._flags = np.zeros(n), np.zeros(n), [False, False]
         self.last: dict = {}
 
     def _induced(self, q, qd, qdd):
-        from flexlib.estimation import imu
-
         return imu.joint_induced_acceleration(q[None], qd[None], qdd[None], self.lengths, self.offsets)[0]
+
+    def induced_now(self, t: float, measurement: Mapping, reference) -> np.ndarray:
+        """Induced acceleration (n, 3) of one sample, from the reference or the measured joint motion, m/s^2. Beyond the thesis.
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+        measurement : mapping
+            ``"q"``, ``"qd"`` (measured mode).
+        reference : callable or tuple
+            ``reference(t)`` or the tuple ``(q_d, qd_d, qdd_d)`` at t.
+
+        Returns
+        -------
+        ndarray (n, 3)
+        """
+        if self.induced == "none":
+            return np.zeros((self.lengths.size, 3))
+        k = int(round(t / self.Ts))
+        if self.induced == "reference" and self._table is not None and 0 <= k < len(self._table):
+            return self._table[k]
+        q_d, qd_d, qdd_d = (np.asarray(x, float) for x in (reference(t) if callable(reference) else reference))
+        if self.induced == "reference":
+            return self._induced(q_d, qd_d, qdd_d)
+        return self._induced(np.asarray(measurement["q"], float), np.asarray(measurement["qd"], float), qdd_d)
 
     def precompute(self, reference: Callable, t_end: float) -> None:
         """Tabulate the joint-induced accelerations, Eqs. (D.7)-(D.11) at zero gravity, of the planned motion.
@@ -599,8 +812,6 @@ class DeflectionCompensator:
         -------
         None
         """
-        from flexlib.estimation import imu
-
         t = np.arange(int(round(positive("t_end", t_end) / self.Ts)) + 1) * self.Ts
         R = [reference(tk) for tk in t]
         Q, QD, QDD = (np.array([r[j] for r in R], float) for j in range(3))
@@ -615,36 +826,20 @@ class DeflectionCompensator:
             Sample time, s.
         measurement : mapping
             ``"q"`` (n,), ``"imu_accel"`` (n, 3) m/s^2, ``"imu_gyro"`` (n, 3) rad/s in the frames of (D.11).
-        reference : tuple
-            ``(q_d, qd_d, qdd_d)`` of the planned motion at t.
+        reference : tuple or callable
+            ``(q_d, qd_d, qdd_d)`` of the planned motion at t (or the reference itself).
 
         Returns
         -------
         ndarray (n,)
         """
-        acc = np.asarray(measurement["imu_accel"], float).copy()
-        gyr = np.asarray(measurement["imu_gyro"], float)
-        q = np.asarray(measurement["q"], float)
-        if self.induced != "none":
-            q_d, qd_d, qdd_d = reference
-            k = int(round(t / self.Ts))
-            if self.induced == "reference" and self._table is not None and 0 <= k < len(self._table):
-                acc -= self._table[k]
-            elif self.induced == "reference":
-                acc -= self._induced(np.asarray(q_d), np.asarray(qd_d), np.asarray(qdd_d))
-            else:
-                acc -= self._induced(q, np.asarray(measurement["qd"], float), np.asarray(qdd_d))
-        theta_a = np.arctan2(acc[:, 1], acc[:, 2])                                     # (D.5)
-        if self._theta is None:
-            self._theta = theta_a.copy()
-        else:
-            self._theta = self.alpha * (self._theta + gyr[:, 0] * self.Ts) + (1 - self.alpha) * theta_a  # (D.6)
-        prev = np.concatenate([[0.0], self._theta[:-1]])
-        dq_raw = self._theta - (q + prev)                                              # (D.4)
-        dq_raw = (dq_raw + np.pi) % (2 * np.pi) - np.pi
-        if self._lp is None:
-            self._lp = dq_raw.copy()
-        else:
-            self._lp = self._lp + self.beta_lp * (dq_raw - self._lp)
-        self.last = {"theta": self._theta.copy(), "theta_acc": theta_a, "dq_raw": dq_raw, "dq_hat": self._lp.copy()}
-        return self.gain * self._lp
+        acc = np.ascontiguousarray(measurement["imu_accel"], dtype=float).ravel()
+        gyr = np.ascontiguousarray(measurement["imu_gyro"], dtype=float).ravel()
+        q = np.ascontiguousarray(measurement["q"], dtype=float)
+        ind = np.ascontiguousarray(self.induced_now(t, measurement, reference), dtype=float)
+        out = np.empty(q.size)
+        tilt_step(acc, gyr, ind, self.alpha, self.Ts, self._theta, self._flags[0])
+        deflection_step(self._theta, q, self.beta_lp, True, self._lp, self._flags[1], self.gain, out)
+        self._flags = [True, True]
+        self.last = {"theta": self._theta.copy(), "dq_hat": out.copy()}
+        return out

@@ -41,6 +41,10 @@ from functools import lru_cache
 
 import numpy as np
 
+from flexlib.control import _controller_kernels as _ck
+from flexlib.control.cascade import InclinationCompensator
+from flexlib.control.loop import CompiledController
+
 __all__ = ["Design", "CONTROLLERS", "inclination_matrix", "shaper_impulses", "InclinationCompensator"]
 
 PD_BANDWIDTH_HZ = 1.0
@@ -182,18 +186,11 @@ def inclination_matrix(model) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------------------ PD family
-class _Base:
+class _Base(CompiledController):
     def __init__(self, design: Design):
         self.d = design
         self.ref = design.ref
-
-    def reset(self) -> None:
-        """Forget internal states (stateless by default).
-
-        Returns
-        -------
-        None
-        """
+        self.Ts = design.Ts
 
 
 class JointPD(_Base):
@@ -217,24 +214,8 @@ class JointPD(_Base):
             q, qd = _shape(q, shaper, design.Ts), _shape(qd, shaper, design.Ts)
         self.q_d, self.qd_d = q, qd
         self.g_ff = design.gravity_along(q)
-
-    def __call__(self, t: float, m) -> np.ndarray:
-        """Torque at sample time t.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        m : mapping
-            Measurement (``q``, ``qd``).
-
-        Returns
-        -------
-        ndarray (n,)
-            N m.
-        """
-        k = self.ref.index(t)
-        return self.kp * (self.q_d[k] - m["q"]) + self.kd * (self.qd_d[k] - m["qd"]) + self.g_ff[k]
+        self._set_step(_ck.pd_step, tuple(np.ascontiguousarray(x, dtype=float) for x in (
+            self.kp, self.kd, self.q_d, self.qd_d, self.g_ff)), np.zeros(0), design.n)
 
 
 def shaper_impulses(freq_hz: float, zeta: float, kind: str):
@@ -312,79 +293,21 @@ class RigidComputedTorque(_Base):
         super().__init__(design)
         w = 2 * np.pi * PD_BANDWIDTH_HZ
         self.kp, self.kd = w**2, 2 * PD_DAMPING * w
+        self._set_step(_ck.model_steps(design.model.kernels)[0], _ct_params(design, self.kp, self.kd), np.zeros(0),
+                       design.n)
 
-    def __call__(self, t: float, m) -> np.ndarray:
-        """Torque at sample time t.
 
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        m : mapping
-            Measurement (``q``, ``qd``).
-
-        Returns
-        -------
-        ndarray (n,)
-            N m.
-        """
-        k = self.ref.index(t)
-        q, qd = m["q"], m["qd"]
-        M, c, g = self.d.rigid(q, qd)
-        a = self.ref.qdd[k] + self.kp * (self.ref.q[k] - q) + self.kd * (self.ref.qd[k] - qd)
-        return M @ a + c + g
+def _ct_params(design: Design, kp: float, kd: float) -> tuple:
+    """Parameters and work arrays of the compiled rigid computed torque on the design model."""
+    m, ref = design.model, design.ref
+    N, n = m.N, design.n
+    c = np.ascontiguousarray
+    return (c(m.params, dtype=float), c(m.armature, dtype=float), np.array([kp, kd]), c(ref.q, dtype=float),
+            c(ref.qd, dtype=float), c(ref.qdd, dtype=float), m.kernels.work_arrays(m.params), np.zeros(N), np.zeros(N),
+            np.empty((N, N)), np.empty(N), np.empty(N), np.empty(n))
 
 
 # ------------------------------------------------------------------------------------------------ Paper D cascade
-class InclinationCompensator:
-    """Static deflection estimate Δq̂ (Eq. (D.4)) from the measured link inclinations, first-order low-passed.
-
-    ``Δq_i = θ_i - (q_i + θ_{i-1})`` (θ_0 = 0) is the elastic slope of link i at its end; the thesis low-passes it
-    (0.1 Hz, Sec. D.4); here 0.5 Hz so that it acts within the benchmark's few-second tasks (stated deviation).
-
-    Parameters
-    ----------
-    Ts : float
-        Sample period, s.
-    cutoff_hz : float
-        Low-pass cut-off, Hz.
-    """
-
-    def __init__(self, Ts: float, cutoff_hz: float = 0.5):
-        self.beta = 1.0 - math.exp(-2 * math.pi * cutoff_hz * Ts)
-        self.reset()
-
-    def reset(self) -> None:
-        """Forget the filter state (Beyond the thesis).
-
-        Returns
-        -------
-        None
-        """
-        self._lp = None
-
-    def __call__(self, t: float, m, reference) -> np.ndarray:
-        """Δq̂ (n,) rad at sample time t.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        m : mapping
-            Measurement with ``q`` and ``incl``.
-        reference : tuple
-            (q_d, q̇_d, q̈_d), unused.
-
-        Returns
-        -------
-        ndarray (n,)
-        """
-        th = np.asarray(m["incl"], float)
-        dq = th - (np.asarray(m["q"], float) + np.concatenate([[0.0], th[:-1]]))
-        self._lp = dq.copy() if self._lp is None else self._lp + self.beta * (dq - self._lp)
-        return self._lp.copy()
-
-
 @lru_cache(maxsize=8)
 def _cascade_gains(arm, Ts: float):
     from flexlib.control.cascade import design_cascade
@@ -444,28 +367,19 @@ def _linear_design(design: Design):
     return out
 
 
-class _Observer:
-    def __init__(self, design: Design):
-        self.lin = _linear_design(design)
-        self.n = design.n
-        self.reset_obs()
-
-    def reset_obs(self):
-        lin = self.lin
-        self.xh = np.zeros(lin["A"].shape[0])            # deviation from x_eq
-        self.xh[: self.n] = self.d.ref.q[0] - lin["x_eq"][: self.n]
-        self._started = False
-
-    def measured(self, m):
-        lin = self.lin
-        return np.r_[m["q"], m["qd"], m["incl"]] - lin["C"] @ lin["x_eq"]
-
-    def update(self, y, u_dev):
-        lin = self.lin
-        self.xh = lin["A"] @ self.xh + lin["B"] @ u_dev + lin["L"] @ (y - lin["C"] @ self.xh)
+def _observer_params(design: Design) -> tuple:
+    """(A, B, C, L, C x_eq, τ_eq, scratch) of the compiled Kalman predictor, and its initial state x̂_0."""
+    lin = _linear_design(design)
+    c = np.ascontiguousarray
+    C = lin["C"]
+    params = (c(lin["A"]), c(lin["B"]), c(C), c(lin["L"]), c(C @ lin["x_eq"]), c(lin["tau_eq"]),
+              np.empty(C.shape[0]), np.empty(lin["A"].shape[0]))
+    x0 = np.zeros(lin["A"].shape[0])                 # deviation from x_eq
+    x0[:design.n] = design.ref.q[0] - lin["x_eq"][:design.n]
+    return params, x0
 
 
-class LQRObserver(_Base, _Observer):
+class LQRObserver(_Base):
     """Discrete LQR about the target with a Kalman predictor (module docstring).
 
     Parameters
@@ -475,11 +389,11 @@ class LQRObserver(_Base, _Observer):
     """
 
     def __init__(self, design: Design):
-        _Base.__init__(self, design)
-        _Observer.__init__(self, design)
+        super().__init__(design)
         import control
 
-        lin, n, N = self.lin, design.n, design.model.N
+        self.lin = lin = _linear_design(design)
+        n, N = design.n, design.model.N
         wq = np.r_[np.full(n, 1 / 0.01**2), np.full(N - n, 1 / 0.005**2)]
         wv = np.r_[np.full(n, 1 / 0.1**2), np.full(N - n, 1 / 0.05**2)]
         K, _, _ = control.dlqr(lin["A"], lin["B"], np.diag(np.r_[wq, wv]), np.diag(1 / design.limits**2))
@@ -490,41 +404,13 @@ class LQRObserver(_Base, _Observer):
         self.x_ref[:, N:N + n] = ref.qd
         g = design.gravity_along(ref.q)
         self.u_ff = lin["tau_eq"] + g - g[-1]
-        self.reset()
-
-    def reset(self) -> None:
-        """Observer back to the start of the reference.
-
-        Returns
-        -------
-        None
-        """
-        self.reset_obs()
-
-    def __call__(self, t: float, m) -> np.ndarray:
-        """Torque at sample time t.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        m : mapping
-            Measurement (``q``, ``qd``, ``incl``).
-
-        Returns
-        -------
-        ndarray (n,)
-            N m.
-        """
-        k = self.ref.index(t)
-        y = self.measured(m)
-        u = self.u_ff[k] - self.K @ (self.xh - self.x_ref[k])
-        u = np.clip(u, -self.d.limits, self.d.limits)
-        self.update(y, u - self.lin["tau_eq"])
-        return u
+        obs, x0 = _observer_params(design)
+        c = np.ascontiguousarray
+        self._set_step(_ck.lqr_step, obs[:6] + (c(self.K), c(self.x_ref), c(self.u_ff),
+                                                 c(design.limits, dtype=float)) + obs[6:], x0, n)
 
 
-class Composite(RigidComputedTorque, _Observer):
+class Composite(_Base):
     """Singular-perturbation composite controller: rigid computed torque + fast modal LQR (module docstring).
 
     Parameters
@@ -534,49 +420,25 @@ class Composite(RigidComputedTorque, _Observer):
     """
 
     def __init__(self, design: Design):
-        RigidComputedTorque.__init__(self, design)
-        _Observer.__init__(self, design)
+        super().__init__(design)
         import control
 
-        lin, n, N = self.lin, design.n, design.model.N
+        self.lin = lin = _linear_design(design)
+        n, N = design.n, design.model.N
+        w = 2 * np.pi * PD_BANDWIDTH_HZ
+        self.kp, self.kd = w**2, 2 * PD_DAMPING * w
         f = np.r_[np.arange(n, N), np.arange(N + n, 2 * N)]
         Af, Bf = lin["A"][np.ix_(f, f)], lin["B"][f]
         m = N - n
         Qf = np.diag(np.r_[np.full(m, 1 / 0.005**2), np.full(m, 1 / 0.05**2)])
         Kf, _, _ = control.dlqr(Af, Bf, Qf, np.diag(1 / design.limits**2))
         self.Kf, self.f = np.asarray(Kf), f
-        self.reset()
-
-    def reset(self) -> None:
-        """Observer back to the start of the reference.
-
-        Returns
-        -------
-        None
-        """
-        self.reset_obs()
-
-    def __call__(self, t: float, m) -> np.ndarray:
-        """Torque at sample time t.
-
-        Parameters
-        ----------
-        t : float
-            Time, s.
-        m : mapping
-            Measurement (``q``, ``qd``, ``incl``).
-
-        Returns
-        -------
-        ndarray (n,)
-            N m.
-        """
-        y = self.measured(m)
-        u_slow = RigidComputedTorque.__call__(self, t, m)
-        xf = self.xh[self.f]  # modal deviation from the target's static deflection (x_eq holds it)
-        u = np.clip(u_slow - self.Kf @ xf, -self.d.limits, self.d.limits)
-        self.update(y, u - self.lin["tau_eq"])
-        return u
+        obs, x0 = _observer_params(design)
+        # x̂[f]: modal deviation from the target's static deflection (x_eq holds it)
+        self._set_step(_ck.model_steps(design.model.kernels)[1],
+                       (_ct_params(design, self.kp, self.kd), obs, np.ascontiguousarray(self.Kf),
+                        np.ascontiguousarray(f, dtype=np.int64), np.ascontiguousarray(design.limits, dtype=float)),
+                       x0, n)
 
 
 #: name -> factory(design) -> controller with reset() and __call__(t, measurement) -> torque (n,).

@@ -34,9 +34,11 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from .. import lab
+from flexlib.control.loop import Step, closed_loop
 from flexlib.workbook.datasets import write_csv, write_json
 
 __all__ = ["sensor_kinematics", "SensorSuite", "ClosedLoopRun", "run_closed_loop",
@@ -48,77 +50,66 @@ QF_DEG = (80.0, -45.0, -90.0)
 J3_Q0_DEG = (90.0, -90.0, -90.0)   # joints 1, 2 held at the D.20 start (assumption; the thesis does not say)
 J3_QF_DEG = (90.0, -90.0, 0.0)
 
-_KIN = None
-
-
-def _kin_kernel():
-    global _KIN
-    if _KIN is None:
-        import numba
-
-        @numba.njit(cache=True)
-        def kin(Q, QD, QDD, n, nf, L, phi_a, dphi_a, phi_e, dphi_e, xa, ya, gx, gy, F, G, P):
-            for k in range(Q.shape[0]):
-                U, Ud, Udd = 1.0 + 0.0j, 0.0j, 0.0j
-                r, rd, rdd = 0.0j, 0.0j, 0.0j
-                for i in range(n):
-                    qi, qdi, qddi = Q[k, i], QD[k, i], QDD[k, i]
-                    e = np.cos(qi) + 1j * np.sin(qi)
-                    ed = 1j * qdi * e
-                    edd = (1j * qddi - qdi * qdi) * e
-                    W = U * e
-                    Wd = Ud * e + U * ed
-                    Wdd = Udd * e + 2.0 * Ud * ed + U * edd
-                    wa = 0.0
-                    wad = 0.0
-                    wadd = 0.0
-                    sa = 0.0
-                    sad = 0.0
-                    sadd = 0.0
-                    we = 0.0
-                    wed = 0.0
-                    wedd = 0.0
-                    se = 0.0
-                    sed = 0.0
-                    sedd = 0.0
-                    for j in range(nf):
-                        c = n + i * nf + j
-                        wa += phi_a[i, j] * Q[k, c]
-                        wad += phi_a[i, j] * QD[k, c]
-                        wadd += phi_a[i, j] * QDD[k, c]
-                        sa += dphi_a[i, j] * Q[k, c]
-                        sad += dphi_a[i, j] * QD[k, c]
-                        sadd += dphi_a[i, j] * QDD[k, c]
-                        we += phi_e[i, j] * Q[k, c]
-                        wed += phi_e[i, j] * QD[k, c]
-                        wedd += phi_e[i, j] * QDD[k, c]
-                        se += dphi_e[i, j] * Q[k, c]
-                        sed += dphi_e[i, j] * QD[k, c]
-                        sedd += dphi_e[i, j] * QDD[k, c]
-                    # body point: x_a along the link, y_a along the deflected cross-section (linearised, C.3)
-                    xi = (xa[i] - ya[i] * sa) + 1j * (wa + ya[i])
-                    xid = -ya[i] * sad + 1j * wad
-                    xidd = -ya[i] * sadd + 1j * wadd
-                    P[k, i, 0] = (r + W * xi).real
-                    P[k, i, 1] = (r + W * xi).imag
-                    pdd = rdd + Wdd * xi + 2.0 * Wd * xid + W * xidd
-                    O = W * (1.0 + 1j * sa)
-                    Od = Wd * (1.0 + 1j * sa) + W * (1j * sad)
-                    G[k, i] = (Od / O).imag
-                    u = O / abs(O)
-                    f = (u.real - 1j * u.imag) * (pdd - (gx + 1j * gy))
-                    F[k, i, 0] = f.real
-                    F[k, i, 1] = f.imag
-                    tip = L[i] + 1j * we
-                    r, rd, rdd = (r + W * tip, rd + Wd * tip + W * (1j * wed),
-                                  rdd + Wdd * tip + 2.0 * Wd * (1j * wed) + W * (1j * wedd))
-                    E = 1.0 + 1j * se
-                    Ed = 1j * sed
-                    Edd = 1j * sedd
-                    U, Ud, Udd = W * E, Wd * E + W * Ed, Wdd * E + 2.0 * Wd * Ed + W * Edd
-
-        _KIN = kin
-    return _KIN
+@numba.njit(cache=True)
+def _kin(Q, QD, QDD, n, nf, L, phi_a, dphi_a, phi_e, dphi_e, xa, ya, gx, gy, F, G, P):
+    for k in range(Q.shape[0]):
+        U, Ud, Udd = 1.0 + 0.0j, 0.0j, 0.0j
+        r, rd, rdd = 0.0j, 0.0j, 0.0j
+        for i in range(n):
+            qi, qdi, qddi = Q[k, i], QD[k, i], QDD[k, i]
+            e = np.cos(qi) + 1j * np.sin(qi)
+            ed = 1j * qdi * e
+            edd = (1j * qddi - qdi * qdi) * e
+            W = U * e
+            Wd = Ud * e + U * ed
+            Wdd = Udd * e + 2.0 * Ud * ed + U * edd
+            wa = 0.0
+            wad = 0.0
+            wadd = 0.0
+            sa = 0.0
+            sad = 0.0
+            sadd = 0.0
+            we = 0.0
+            wed = 0.0
+            wedd = 0.0
+            se = 0.0
+            sed = 0.0
+            sedd = 0.0
+            for j in range(nf):
+                c = n + i * nf + j
+                wa += phi_a[i, j] * Q[k, c]
+                wad += phi_a[i, j] * QD[k, c]
+                wadd += phi_a[i, j] * QDD[k, c]
+                sa += dphi_a[i, j] * Q[k, c]
+                sad += dphi_a[i, j] * QD[k, c]
+                sadd += dphi_a[i, j] * QDD[k, c]
+                we += phi_e[i, j] * Q[k, c]
+                wed += phi_e[i, j] * QD[k, c]
+                wedd += phi_e[i, j] * QDD[k, c]
+                se += dphi_e[i, j] * Q[k, c]
+                sed += dphi_e[i, j] * QD[k, c]
+                sedd += dphi_e[i, j] * QDD[k, c]
+            # body point: x_a along the link, y_a along the deflected cross-section (linearised, C.3)
+            xi = (xa[i] - ya[i] * sa) + 1j * (wa + ya[i])
+            xid = -ya[i] * sad + 1j * wad
+            xidd = -ya[i] * sadd + 1j * wadd
+            P[k, i, 0] = (r + W * xi).real
+            P[k, i, 1] = (r + W * xi).imag
+            pdd = rdd + Wdd * xi + 2.0 * Wd * xid + W * xidd
+            O = W * (1.0 + 1j * sa)
+            Od = Wd * (1.0 + 1j * sa) + W * (1j * sad)
+            G[k, i] = (Od / O).imag
+            u = O / abs(O)
+            f = (u.real - 1j * u.imag) * (pdd - (gx + 1j * gy))
+            F[k, i, 0] = f.real
+            F[k, i, 1] = f.imag
+            tip = L[i] + 1j * we
+            r, rd, rdd = (r + W * tip, rd + Wd * tip + W * (1j * wed),
+                          rdd + Wdd * tip + 2.0 * Wd * (1j * wed) + W * (1j * wedd))
+            E = 1.0 + 1j * se
+            Ed = 1j * sed
+            Edd = 1j * sedd
+            U, Ud, Udd = W * E, Wd * E + W * Ed, Wdd * E + 2.0 * Wd * Ed + W * Edd
 
 
 def sensor_kinematics(q, qd, qdd, *, lengths, n_modes, phi_a, dphi_a, phi_e, dphi_e, x_a, y_a,
@@ -165,7 +156,7 @@ def sensor_kinematics(q, qd, qdd, *, lengths, n_modes, phi_a, dphi_a, phi_e, dph
     K = Q.shape[0]
     F, G, P = np.empty((K, n, 2)), np.empty((K, n)), np.empty((K, n, 2))
     arr = lambda a: np.ascontiguousarray(a, float).reshape(n, n_modes) if n_modes else np.zeros((n, 0))  # noqa
-    _kin_kernel()(Q, QD, QDD, n, n_modes, np.asarray(lengths, float), arr(phi_a), arr(dphi_a), arr(phi_e),
+    _kin(Q, QD, QDD, n, n_modes, np.asarray(lengths, float), arr(phi_a), arr(dphi_a), arr(phi_e),
                   arr(dphi_e), np.asarray(x_a, float), np.asarray(y_a, float), float(gravity[0]),
                   float(gravity[1]), F, G, P)
     return F, G, P
@@ -253,23 +244,64 @@ class SensorSuite:
         self.gear = np.asarray(m.arm.gear_ratio, float)
         self._enc_res = 2 * np.pi / (self.gear * 2.0**drv.encoder_bits)      # as flexlib.control.encoder_quantise
 
-    def _prepare_fast(self):
-        m = self.model
-        n = m.n_links
-        pa, da = self.phi_e.copy(), self.dphi_e.copy()
-        pa[-1], da[-1] = self.phi_L, self.dphi_L
-        xa, ya = self.L.copy(), np.zeros(n)
-        xa[-1], ya[-1] = self.x_L, self.y_L
-        g = m.gravity_vector
-        self._fast = (_kin_kernel(), n, m.n_modes, self.L, np.ascontiguousarray(self.phi_a),
-                      np.ascontiguousarray(self.dphi_a), np.ascontiguousarray(self.phi_e),
-                      np.ascontiguousarray(self.dphi_e), np.asarray(self.x_a, float), np.asarray(self.y_a, float),
-                      np.ascontiguousarray(pa), np.ascontiguousarray(da), xa, ya, float(g[0]), float(g[1]))
-        self._buf = (np.empty((1, n, 2)), np.empty((1, n)), np.empty((1, n, 2)), np.empty((1, n, 2)),
-                     np.empty((1, n)), np.empty((1, n, 2)))
+    @property
+    def step(self) -> Step:
+        """The compiled sensor step of :mod:`flexlib.control.loop` (built on first use, state reset by :meth:`reset`).
+
+        Measurement row ``[q_enc (n), q̇_enc (n), imu_accel (3n), imu_gyro (3n), tracker (2)]``; log row
+        ``[q̈ (N), reflector (2), true specific force (2n)]``.
+
+        Returns
+        -------
+        Step
+        """
+        if getattr(self, "_step", None) is None:
+            m = self.model
+            n, N = m.n_links, m.N
+            pa, da = self.phi_e.copy(), self.dphi_e.copy()
+            pa[-1], da[-1] = self.phi_L, self.dphi_L
+            xa, ya = self.L.copy(), np.zeros(n)
+            xa[-1], ya[-1] = self.x_L, self.y_L
+            g = m.gravity_vector
+            c = np.ascontiguousarray
+            trk = np.array([*self.tracker.position_m, self.tracker.mpe_const_m, self.tracker.mpe_per_m])
+            scal = np.array([self.Ts, float(g[0]), float(g[1])])
+            params = (c(self.L, dtype=float), c(self.phi_a), c(self.dphi_a), c(self.phi_e), c(self.dphi_e),
+                      c(self.x_a, dtype=float), c(self.y_a, dtype=float), c(pa), c(da), xa, ya,
+                      c(self.acc_white), c(self.acc_bias), c(self.gyr_white), c(self.gyr_bias), c(self.trk_white),
+                      c(self._enc_res), trk, scal,
+                      np.empty((1, n, 2)), np.empty((1, n)), np.empty((1, n, 2)), np.empty((1, n, 2)),
+                      np.empty((1, n)), np.empty((1, n, 2)), np.empty((1, N)))
+            self._step = Step(_suite_sense, params, np.zeros(N + n + 1), 8 * n + 2, N + 2 + 2 * n)
+        return self._step
+
+    def reset(self) -> None:
+        """Forget the previous sample (rates by differences restart at zero). Beyond the thesis.
+
+        Returns
+        -------
+        None
+        """
+        self.step.state[:] = 0.0
+
+    def unpack(self, row: np.ndarray) -> dict:
+        """``q``, ``qd`` (encoders), ``imu_accel``, ``imu_gyro`` (n, 3), ``tracker`` (2,) from a measurement row. Beyond the thesis.
+
+        Parameters
+        ----------
+        row : ndarray (8n + 2,)
+            Measurement row of :attr:`step`.
+
+        Returns
+        -------
+        dict
+        """
+        n = self.model.n_links
+        return {"q": row[:n].copy(), "qd": row[n:2 * n].copy(), "imu_accel": row[2 * n:5 * n].reshape(n, 3).copy(),
+                "imu_gyro": row[5 * n:8 * n].reshape(n, 3).copy(), "tracker": row[8 * n:8 * n + 2].copy()}
 
     def kinematics_one(self, q, qd, qdd):
-        """:meth:`kinematics` for one state without input checks (per-sample call). Beyond the thesis.
+        """:meth:`kinematics` for one state without input checks (the compiled sensor's kinematics). Beyond the thesis.
 
         Parameters
         ----------
@@ -280,14 +312,11 @@ class SensorSuite:
         -------
         (F, G, P, PL) : specific force (n, 2), rate (n,), IMU positions (n, 2), reflector position (2,)
         """
-        if getattr(self, "_fast", None) is None:
-            self._prepare_fast()
-        kin, n, nf, L, pa_, da_, pe, de, xa_, ya_, pL, dL, xL, yL, gx, gy = self._fast
-        F, G, P, F2, G2, P2 = self._buf
-        Q, QD, QDD = q[None], qd[None], qdd[None]
-        kin(Q, QD, QDD, n, nf, L, pa_, da_, pe, de, xa_, ya_, gx, gy, F, G, P)
-        kin(Q, QD, QDD, n, nf, L, pL, dL, pe, de, xL, yL, gx, gy, F2, G2, P2)
-        return F[0].copy(), G[0].copy(), P[0].copy(), P2[0, -1].copy()
+        P = self.step.params
+        F, G, Pos, F2, G2, P2 = P[19:25]
+        _suite_kin(np.ascontiguousarray(q, dtype=float).reshape(1, -1), np.ascontiguousarray(qd, dtype=float).reshape(1, -1),
+                   np.ascontiguousarray(qdd, dtype=float).reshape(1, -1), P)
+        return F[0].copy(), G[0].copy(), Pos[0].copy(), P2[0, -1].copy()
 
     def kinematics(self, Q, QD, QDD):
         """Truth IMU specific force, rate, positions and the reflector position (offsets of Sec. D.4).
@@ -349,6 +378,59 @@ class SensorSuite:
         sig = 0.5 * (self.tracker.mpe_const_m + self.tracker.mpe_per_m * d)
         return {"q": np.round(q_r / self._enc_res) * self._enc_res, "imu_accel": acc,           # encoder_quantise
                 "imu_gyro": gyr, "tracker": PL + sig * self.trk_white[k]}
+
+
+@numba.njit(cache=True)
+def _suite_kin(Q, QD, QDD, P):
+    """Truth kinematics at the IMU points and at the reflector for one state (scratch arrays in P)."""
+    L, phi_a, dphi_a, phi_e, dphi_e, x_a, y_a, pa, da, xa, ya = P[:11]
+    scal = P[18]
+    F, G, Pos, F2, G2, P2 = P[19:25]
+    n, nf = L.size, phi_a.shape[1]
+    _kin(Q, QD, QDD, n, nf, L, phi_a, dphi_a, phi_e, dphi_e, x_a, y_a, scal[1], scal[2], F, G, Pos)
+    _kin(Q, QD, QDD, n, nf, L, pa, da, phi_e, dphi_e, xa, ya, scal[1], scal[2], F2, G2, P2)
+
+
+@numba.njit(cache=True)
+def _suite_sense(k, y, P, S, out, log):
+    """One PLC sample of the sensor suite: encoders, IMUs (STIM300 errors), tracker (AT960 noise), from the truth.
+
+    The acceleration is the mean over the last period ``(q̇_k - q̇_{k-1}) / Ts`` (zero at the first sample); the
+    encoder velocity is the difference of two readings. State S = [q̇_{k-1} (N), q_enc,k-1 (n), started].
+    """
+    acc_w, acc_b, gyr_w, gyr_b, trk_w, res, trk = P[11:18]
+    scal = P[18]
+    F, G, Pos, F2, G2, P2, qdd = P[19:26]
+    Ts = scal[0]
+    N = y.size // 2
+    n = res.size
+    started = S[N + n] > 0.0
+    for i in range(N):
+        qdd[0, i] = (y[N + i] - S[i]) / Ts if started else 0.0
+        S[i] = y[N + i]
+    _suite_kin(y[:N].reshape(1, N), y[N:].reshape(1, N), qdd, P)
+    for i in range(n):
+        for a in range(3):
+            f = 0.0 if a == 0 else F[0, i, a - 1]
+            out[2 * n + 3 * i + a] = f + (acc_w[k, i, a] + acc_b[k, i, a])
+            g = G[0, i] if a == 0 else 0.0
+            out[5 * n + 3 * i + a] = g + (gyr_w[k, i, a] + gyr_b[k, i, a])
+        qe = np.round(y[i] / res[i]) * res[i]                           # encoder_quantise
+        out[i] = qe
+        out[n + i] = (qe - S[N + i]) / Ts if started else 0.0
+        S[N + i] = qe
+        log[N + 2 + 2 * i] = F[0, i, 0]
+        log[N + 2 + 2 * i + 1] = F[0, i, 1]
+    px, py = P2[0, n - 1, 0], P2[0, n - 1, 1]
+    d = np.hypot(px - trk[0], py - trk[1])
+    sig = 0.5 * (trk[2] + trk[3] * d)
+    out[8 * n] = px + sig * trk_w[k, 0]
+    out[8 * n + 1] = py + sig * trk_w[k, 1]
+    for i in range(N):
+        log[i] = qdd[0, i]
+    log[N] = px
+    log[N + 1] = py
+    S[N + n] = 1.0
 
 
 def _gauss_markov(rng, K, shape, sigma, tau_c, Ts):
@@ -442,48 +524,36 @@ def run_closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, su
     -------
     ClosedLoopRun
     """
-    from flexlib.control import loop as plant
-
     K = int(round(t_end / Ts)) + 1
     n, N = model.n_links, model.N
     if sensors is None:
         sensors = SensorSuite(model, K, Ts, seed=0)
     if sensors.n_samples < K:
         raise ValueError(f"sensors.n_samples ({sensors.n_samples}) must cover the {K} samples of the run")
-    rec = {k: np.zeros((K,) + sh) for k, sh in (("qdd", (N,)), ("q_enc", (n,)), ("acc", (n, 3)), ("gyr", (n, 3)),
-                                                ("trk", (2,)), ("refl", (2,)), ("f", (n, 2)), ("qcmd", (n,)),
-                                                ("dq", (n,)))}
-    st = {"q_prev": None, "qd_prev": None, "k": 0}
-
-    def measure(t, y):
-        k = int(round(t / Ts))
-        q, qd = y[:N], y[N:]
-        qdd = np.zeros(N) if st["qd_prev"] is None else (qd - st["qd_prev"]) / Ts
-        st["qd_prev"] = qd.copy()
-        F, G, P, PL = sensors.kinematics_one(q, qd, qdd)
-        meas = sensors.read(k, F, G, PL, q[:n])
-        q_enc = meas["q"]
-        meas["qd"] = np.zeros(n) if st["q_prev"] is None else (q_enc - st["q_prev"]) / Ts
-        st["q_prev"], st["k"] = q_enc, k
-        for key, v in (("qdd", qdd), ("q_enc", q_enc), ("acc", meas["imu_accel"]), ("gyr", meas["imu_gyro"]),
-                       ("trk", meas["tracker"]), ("refl", PL), ("f", F)):
-            rec[key][k] = v
-        return meas
-
-    def control(t, meas):
-        tau = np.asarray(controller(t, meas), float)
-        last = getattr(controller, "last", {})
-        k = st["k"]
-        rec["qcmd"][k] = last.get("q_cmd", np.full(n, np.nan))
-        rec["dq"][k] = last.get("dq_hat", np.zeros(n))
-        return tau
-
-    control.__qualname__ = getattr(controller, "__qualname__", None) or type(controller).__name__
-    res = plant.closed_loop(model, control, t_end, y0, Ts=Ts, measure=measure, substeps=substeps)
+    sensors.reset()
+    compiled = getattr(controller, "compiled_ready", False)
+    rec_q = np.full((K, n), np.nan)
+    rec_dq = np.zeros((K, n))
+    ctrl = controller
+    if not compiled:                     # a Python controller: keep what it reports in ``last``
+        def ctrl(t, meas):
+            tau = np.asarray(controller(t, meas), float)
+            last = getattr(controller, "last", {})
+            k = int(round(t / Ts))
+            rec_q[k] = last.get("q_cmd", np.full(n, np.nan))
+            rec_dq[k] = last.get("dq_hat", np.zeros(n))
+            return tau
+        ctrl.__qualname__ = getattr(controller, "__qualname__", None) or type(controller).__name__
+    res = closed_loop(model, ctrl, t_end, y0, Ts=Ts, sensor=sensors, substeps=substeps)
+    meas, slog = res.info["meas"], res.info["sensor_log"]
+    if compiled:
+        clog = res.info["controller_log"]
+        rec_q, rec_dq = clog[:, :n], clog[:, n:2 * n]
     y = np.hstack([res.q, res.qd])
-    return ClosedLoopRun(t=res.t, y=y, qdd=rec["qdd"], tau=res.info["tau"], q_enc=rec["q_enc"],
-                         imu_accel=rec["acc"], imu_gyro=rec["gyr"], tracker=rec["trk"], reflector=rec["refl"],
-                         imu_true_f=rec["f"], q_cmd=rec["qcmd"], dq_hat=rec["dq"], wall_s=res.wall_s)
+    return ClosedLoopRun(t=res.t, y=y, qdd=slog[:, :N], tau=res.info["tau"], q_enc=meas[:, :n],
+                         imu_accel=meas[:, 2 * n:5 * n].reshape(K, n, 3), imu_gyro=meas[:, 5 * n:8 * n].reshape(K, n, 3),
+                         tracker=meas[:, 8 * n:8 * n + 2], reflector=slog[:, N:N + 2],
+                         imu_true_f=slog[:, N + 2:].reshape(K, n, 2), q_cmd=rec_q, dq_hat=rec_dq, wall_s=res.wall_s)
 
 
 def quintic_reference(q0_deg, qf_deg, t_f: float, t_start: float = 0.0, *, t_end=None, Ts=None):
@@ -588,7 +658,7 @@ def _closed_loop_case(*, q0_deg, qf_deg, t_f, t_pre, t_post, compensate, seed, T
         comp.precompute(ref, t_end)
     gains = _gains(arm, Ts)
     ctrl = CascadeController(arm, ref, gains=gains, Ts=Ts, compensation=comp, tau_hold=tau_hold,
-                             quantise=False)      # the SensorSuite's encoders quantise already
+                             quantise=False, t_end=t_end)      # the SensorSuite's encoders quantise already
     sens = SensorSuite(model, int(round(t_end / Ts)) + 1, Ts, seed, noise=noise)
     run = run_closed_loop(model, ctrl, t_end, y0, Ts=Ts, sensors=sens, tau0=tau_hold)
     return model, run, ref, sens

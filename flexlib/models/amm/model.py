@@ -1031,63 +1031,12 @@ class AssumedModesModel:
         FloatingPointError
             If the state diverges (non-finite, or M(q) not positive definite), with the sample time.
         """
-        from flexlib import checks
+        from flexlib.control.loop import closed_loop     # the one sampled-data loop (control depends on models)
 
-        n, N = self.n_links, self.N
         if not callable(controller):
             raise ValueError(f"controller must be callable controller(t, m) -> tau, got {controller!r}")
-        if measure is not None and not callable(measure):
-            raise ValueError(f"measure must be callable measure(t, y) -> m, got {measure!r}")
-        Ts = checks.positive("Ts", Ts)
-        nsamp = _sim.check_step(Ts, t_end)
-        substeps = checks.count("substeps", substeps)
-        A, bw, _ = _sim.fixed_step_tableau(method)
-        y = np.array(y0, dtype=float)
-        if y.shape != (2 * N,) or not np.all(np.isfinite(y)):
-            raise ValueError(f"y0 must be {2 * N} finite values, got shape {y.shape}")
-        if torque_limit is None:
-            lim = _NO_LIMIT
-        else:
-            lim = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
-            if not np.all(np.isfinite(lim)) or np.any(lim < 0):
-                raise ValueError(f"torque_limit must be finite and >= 0 N m, got {torque_limit!r}")
-        cname = getattr(controller, "__qualname__", None) or type(controller).__name__
-        K = nsamp + 1
-        T = np.arange(K) * Ts
-        Y = np.empty((K, 2 * N))
-        TAU = np.zeros((K, n))
-        TREQ = np.empty((K, n))
-        h = Ts / substeps
-        kern = self._kernels.hold_step
-        prog = _sim.Progress(t_end, label="closed loop") if progress else None
-        t0 = time.perf_counter()
-        for k in range(K):
-            tk = T[k]
-            Y[k] = y
-            meas = y.copy() if measure is None else measure(tk, y.copy())
-            tau = controller(tk, meas)
-            if type(tau) is not np.ndarray or tau.dtype != np.float64:
-                tau = np.asarray(tau, dtype=float)
-            if tau.shape != (n,):
-                raise ValueError(f"controller {cname} returned shape {tau.shape} at t = {tk:.6g} s; "
-                                 f"expected {n} joint torques")
-            TREQ[k] = tau
-            if k == nsamp:
-                if not np.all(np.isfinite(tau)):
-                    raise ValueError(f"controller {cname} returned a non-finite torque {tau!r} at t = {tk:.6g} s")
-                TAU[k] = tau if torque_limit is None else np.clip(tau, -lim, lim)
-                break
-            st = kern(y, tau, lim, h, substeps, A, bw, self.theta, TAU[k])
-            if st != _OK:
-                if st == _BAD_INPUT:
-                    raise ValueError(f"controller {cname} returned a non-finite torque {tau!r} at t = {tk:.6g} s")
-                raise FloatingPointError(f"closed loop diverged between t = {tk:.6g} s and {tk + Ts:.6g} s "
-                                         "(non-finite state or M(q) not positive definite)")
-            if prog is not None:
-                prog(tk + Ts)
-        wall = time.perf_counter() - t0
-        q, qd = Y[:, :N], Y[:, N:]
-        en = self.energy(q, qd).as_dict() if energies else {}
-        return _sim.SimResult(t=T, q=q, qd=qd, energies=en, method=method, wall_s=wall,
-                              info={"tau": TAU, "tau_requested": TREQ, "Ts": Ts, "substeps": substeps,
-                                    "controller": cname})
+        res = closed_loop(self, controller, t_end, y0, Ts=Ts, measure=measure, torque_limit=torque_limit,
+                          substeps=substeps, method=method, progress=progress)
+        if energies:
+            res.energies = self.energy(res.q, res.qd).as_dict()
+        return res

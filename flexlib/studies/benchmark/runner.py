@@ -24,7 +24,7 @@ import numpy as np
 from flexlib.control.controllers import CONTROLLERS, Design, inclination_matrix
 from .metrics import compute_metrics
 from flexlib.checks import count
-from flexlib.control.loop import closed_loop
+from flexlib.control.loop import JointSensor, closed_loop, stable_substeps
 from flexlib.lab import joint_armature
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
 
@@ -144,22 +144,17 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     y0[n:N] = truth_model.static_equilibrium(q_start)
     if any(ref.impulse_ns):
         y0[N:] = _impulse_velocity(truth_model, y0[:N], np.asarray(ref.impulse_ns, float))
-    Cincl = inclination_matrix(truth_model)
-
-    def measure(t, y):
-        return {"q": y[:n], "qd": y[N:N + n], "incl": Cincl @ y[:N]}
-
+    sensor = JointSensor(truth_model, inclination_matrix(truth_model))      # ideal q, q̇, link-end inclinations
     feas = _feasibility(design, arm_true, limits)
     ctrl.reset()
     out = {"ref": ref, "truth_model": truth_model, "limits": limits, "feasibility": feas, "controller": ctrl}
-    # RK4 is stable for |lambda h| < 2.8 on the imaginary axis: sub-step the held sample so that the truth's stiffest
-    # mode keeps omega h <= 2 (2 modes/link: one step at 1 ms; 3 modes/link: the 531 Hz mode needs two).
-    omega_max = max(float(np.max(np.asarray(md.omega, float)[:truth_model.n_modes])) for md in truth_model.modes)
-    substeps = max(1, int(np.ceil(omega_max * Ts / 2.0))) * substep_factor
+    # the truth's stiffest mode keeps omega h <= 2 (2 modes/link: one step at 1 ms; 3 modes/link: the 531 Hz mode
+    # needs two)
+    substeps = stable_substeps(truth_model, Ts) * substep_factor
     out["substeps"] = substeps
     try:
         with np.errstate(all="ignore"):
-            run = closed_loop(truth_model, ctrl, task.duration_s, y0, Ts=Ts, measure=measure,
+            run = closed_loop(truth_model, ctrl, task.duration_s, y0, Ts=Ts, sensor=sensor,
                               torque_limit=limits, substeps=substeps)
     except FloatingPointError as exc:
         out.update(run=None, stable=False, reason=str(exc), tip=None)
