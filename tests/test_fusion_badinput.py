@@ -219,6 +219,34 @@ def test_lidar_scan_conventions_are_checked_and_detected():
     np.testing.assert_allclose(key(pa), key(pb), atol=1e-12)
 
 
+def test_lidar_scan_from_npz_reads_every_stored_layout_and_names_what_is_missing(tmp_path):
+    spec = fu.LidarSpec(n_beams=16, n_columns=256)
+    ring, col = np.meshgrid(np.arange(2, 14), np.arange(60), indexing="ij")
+    ring, col = ring.ravel(), col.ravel()
+    xyz = spec.directions()[ring, col] * 4.0
+    ref = fu.LidarScan(xyz, ring, col, np.zeros(len(xyz)), 16, 256)
+    np.savez(tmp_path / "s.npz", a_xyz=xyz, a_ring=ring.astype(np.uint8), a_column=col.astype(np.uint16),
+             b_range=np.full(len(xyz), 40000, np.uint16), b_ring=ring, b_column=col)
+    for s in (fu.LidarScan.from_npz(tmp_path / "s.npz", "a_", n_beams=16, n_columns=256),          # points
+              fu.LidarScan.from_npz(tmp_path / "s.npz", "b_", n_beams=16, n_columns=256,          # ranges on rays
+                                    directions=spec.directions(), range_unit_m=1e-4),
+              fu.LidarScan.from_npz({"xyz": xyz, "ring": ring}, n_beams=16, n_columns=256)):     # columns recovered
+        np.testing.assert_allclose(s.xyz, ref.xyz, atol=1e-12)
+        np.testing.assert_array_equal(s.ring, ref.ring)
+        assert np.ptp(s.column - ref.column) == 0                 # the recovered grid is the stored one, shifted
+    with pytest.raises(fu.FusionError, match=r"s\.npz: array 'a_intensity' missing"):
+        fu.LidarScan.from_npz(tmp_path / "s.npz", "a_", required=("intensity",), n_beams=16, n_columns=256)
+    with pytest.raises(fu.FusionError, match=r"scans\.npz: array 'c_ring' missing"):
+        fu.LidarScan.from_npz(np.load(tmp_path / "s.npz"), "c_", source="scans.npz", n_beams=16, n_columns=256)
+    with pytest.raises(fu.FusionError, match="'b_xyz' missing"):                    # ranges but no rays given
+        fu.LidarScan.from_npz(tmp_path / "s.npz", "b_", n_beams=16, n_columns=256)
+    with pytest.raises(fu.FusionError, match="n_columns="):
+        fu.LidarScan.from_npz(tmp_path / "s.npz", "a_", n_beams=16)
+    (tmp_path / "bad.npz").write_bytes(b"not a zip file")
+    with pytest.raises(fu.FusionError, match="bad.npz: cannot read"):
+        fu.LidarScan.from_npz(tmp_path / "bad.npz", n_beams=16, n_columns=256)
+
+
 def test_colorize_refuses_a_nan_transform():
     T = np.eye(4)
     T[0, 3] = np.nan

@@ -2,11 +2,21 @@
 shared sweep runner :func:`flexlib.sweep.run_sweep`, on the recorded ``F_study_joint`` scenes."""
 from __future__ import annotations
 
+from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
+from scipy.spatial.transform import Rotation
+
+import flexlib as fl
 
 from ._validate import FusionError
+from .calibrate import RELIABLE_R_DEG, RELIABLE_T_M, _observe, calibrate, calibrate_multi
+from .camera import CameraIntrinsics
+from .geometry import make_transform, pose_error
+from .joint import _Problem
+from .scan import LidarScan
+from .target import CircleTarget
 
 __all__ = ["study_scene", "single_shot_case", "multi_pose_case", "mahalanobis2", "information_bound",
            "MULTI_POSE_GROUPS"]
@@ -17,8 +27,6 @@ MULTI_POSE_GROUPS = ("yaw", "tilt", "distance")
 
 @lru_cache(maxsize=2)
 def _dataset():
-    import flexlib as fl
-
     ds = fl.datasets.load("F_study_joint")
     return ds, ds.npz("scans.npz")
 
@@ -36,14 +44,6 @@ def study_scene(case: str):
     tuple
         ``(image, scan, intrinsics, target, lidar_spec, truth_row)``.
     """
-    from dataclasses import replace
-
-    import flexlib as fl
-
-    from .camera import CameraIntrinsics
-    from .lidar import LidarScan
-    from .target import CircleTarget
-
     ds, scans = _dataset()
     rows = {c["case"]: c for c in ds.truth["cases"]}
     if case not in rows:
@@ -57,10 +57,8 @@ def study_scene(case: str):
                           hole_centres=[tuple(x) for x in tgt["hole_centres"]], thickness=c["thickness"])
     spec = replace(fl.lab.ouster_os1_64(2048, n_beams=c["beams"], range_noise_m=c["noise"]),
                    beam_divergence_rad=c["divergence"])
-    ring, col = scans[case + "_ring"].astype(int), scans[case + "_column"].astype(int)
-    xyz = spec.directions()[ring, col] * (scans[case + "_range"].astype(float) * 1e-4)[:, None]
-    scan = LidarScan(xyz, ring, col,
-                     np.zeros(len(xyz)), c["beams"], 2048, range_noise_m=c["noise"])
+    scan = LidarScan.from_npz(scans, case + "_", source=str(ds.path / "scans.npz"), directions=spec.directions(),
+                              range_unit_m=1e-4, n_beams=c["beams"], n_columns=2048, range_noise_m=c["noise"])
     return ds.image(c["image"]), scan, intr, target, spec, c
 
 
@@ -82,8 +80,6 @@ def mahalanobis2(T_est, T_true, covariance) -> float:
     float
         ``e C^-1 e``: chi-square with 6 degrees of freedom (mean 6) when the covariance is honest.
     """
-    from scipy.spatial.transform import Rotation
-
     T_est, T_true, C = (np.asarray(a, float) for a in (T_est, T_true, covariance))
     if C.shape != (6, 6) or not np.all(np.isfinite(C)):
         raise FusionError(f"covariance must be a finite 6 x 6 matrix, got shape {C.shape}")
@@ -114,9 +110,6 @@ def information_bound(case: str, seed: int = 0) -> dict:
         ``bound_sigma_t_mm``, ``bound_sigma_r_deg`` (1-sigma, root of the trace as in the report) and
         ``bound_ok`` (3 sigma within 10 mm and 0.3 deg).
     """
-    from .calibrate import RELIABLE_R_DEG, RELIABLE_T_M, _observe
-    from .joint import _Problem
-
     image, scan, intr, target, spec, c = study_scene(case)
     o = _observe(image, scan, intr, target, spec, seed)
     pb = _Problem([o], target, intr, np.asarray(c["T_cam_lidar"], float), [np.asarray(c["T_lidar_target"], float)])
@@ -145,9 +138,6 @@ def single_shot_case(case: str, method: str) -> dict:
         ``mahalanobis2`` (the error normalised by the reported covariance; chi-square with 6 degrees of freedom
         when the covariance is honest; NaN for the thesis method), ``why``.
     """
-    from .calibrate import calibrate
-    from .geometry import pose_error
-
     image, scan, intr, target, spec, c = study_scene(case)
     out = dict(calibrated=False, reliable=False, dt_mm=np.nan, dr_deg=np.nan, sigma_t_mm=np.nan,
                sigma_r_deg=np.nan, reproj_px=np.nan, board_in_mask=np.nan, hole_rays_in_holes=np.nan,
@@ -187,9 +177,6 @@ def multi_pose_case(cases: list, method: str = "joint") -> dict:
         ``n_poses``, ``n_used``, ``dt_mm``, ``dr_deg``, ``sigma_t_mm``, ``sigma_r_deg``, ``reliable``,
         ``lopo_max_px``.
     """
-    from .calibrate import calibrate, calibrate_multi
-    from .geometry import make_transform, pose_error
-
     scenes = [study_scene(k) for k in cases]
     intr, target, spec, truth = scenes[0][2], scenes[0][3], scenes[0][4], scenes[0][5]["T_cam_lidar"]
     out = dict(n_poses=len(cases), n_used=0, dt_mm=np.nan, dr_deg=np.nan, sigma_t_mm=np.nan, sigma_r_deg=np.nan,
