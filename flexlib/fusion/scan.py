@@ -317,6 +317,21 @@ class LidarScan:
         FusionError
             The file cannot be read, an array is missing (the message names the file and the array), or the
             arrays do not make a valid scan.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> spec = LidarSpec(n_beams=16, n_columns=256)
+        >>> arrays = {"a_range": np.full(3, 40000, np.uint16), "a_ring": np.array([3, 3, 4]),
+        ...           "a_column": np.array([10, 11, 10])}
+        >>> s = LidarScan.from_npz(arrays, "a_", directions=spec.directions(), range_unit_m=1e-4, n_beams=16,
+        ...                        n_columns=256)
+        >>> len(s), round(float(np.linalg.norm(s.xyz[0])), 6)
+        (3, 4.0)
+        >>> LidarScan.from_npz(arrays, "b_", source="scans.npz", n_beams=16, n_columns=256)
+        Traceback (most recent call last):
+        ...
+        flexlib.fusion._validate.FusionError: scans.npz: array 'b_ring' missing; found ['a_column', 'a_range', 'a_ring']
         """
         if isinstance(arrays, (str, Path)):
             source = str(arrays) if source is None else source
