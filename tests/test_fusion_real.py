@@ -14,6 +14,7 @@ import pytest
 import flexlib as fl
 from flexlib.workbook.datasets import DatasetError
 from flexlib.fusion import FusionError, real
+from flexlib.ingest.sensorscalib import trim_sensorscalib
 
 SCANS = ("02", "15")          # two scans in which the pipeline finds both boards (a test-time subset)
 
@@ -229,7 +230,9 @@ def test_bad_arguments_raise_fusion_errors(tmp_path):
     with pytest.raises(FusionError, match="bad.pcd"):
         real.read_pcd(bad)
     with pytest.raises(FusionError, match="repo_dir"):
-        real.trim_sensorscalib(tmp_path / "no_repo", tmp_path / "out")
+        trim_sensorscalib(tmp_path / "no_repo", tmp_path / "out")
+    with pytest.raises(AttributeError, match="ingest/sensorscalib.py"):            # the writer's old name says where
+        real.trim_sensorscalib
     with pytest.raises(FusionError, match="max_boards"):
         real.detect_factory_boards(scan, max_boards=0)
     with pytest.raises(FusionError, match="min_width_m"):

@@ -5,6 +5,7 @@ reprojection error F.12; default ``method="joint"``: the joint estimator of :mod
 :func:`calibrate_multi` for several poses) -> :func:`colorize` (fusion, Sec. F.3) -> a :class:`Segmenter` selects the bollard
 (Sec. F.3.1) -> :func:`bollard_position` (Sec. F.3.2).
 """
+from . import real  # real public recordings (``fl.fusion.real``), beyond the thesis
 from .bollard import BollardEstimate, HorizontalPlane, bollard_position, horizontal_planes
 from .calibrate import CalibrationReport, MultiReport, as_scan, calibrate, calibrate_multi
 from .camera import CameraIntrinsics, check_image, project_points, reprojection_error
@@ -35,4 +36,3 @@ __all__ = [
     "ColourSegmenter", "Detection", "MaskRCNNSegmenter", "Segmenter",
     "CircleTarget", "pattern_residual", "sort_anticlockwise",
 ]
-from . import real  # noqa: E402  -- real public recordings (``fl.fusion.real``), beyond the thesis

@@ -11,7 +11,53 @@ import numpy as np
 from ._validate import FusionError
 from .scan import LidarScan, LidarSpec
 
-__all__ = ["read_scan", "write_scan"]
+__all__ = ["read_pcd", "read_scan", "write_scan"]
+
+
+def _read_cloud(path, *, pcd_header: bool = False):
+    """The Open3D tensor cloud of a file; missing, (``pcd_header``) not a PCD, or empty files are refused."""
+    import open3d as o3d
+
+    path = Path(path)
+    if not path.is_file():
+        raise FusionError(f"{path}: point-cloud file missing")
+    if pcd_header:
+        with open(path, "rb") as fh:
+            head = fh.read(11)
+        if not head.startswith((b"# .PCD", b"VERSION")):
+            raise FusionError(f"{path}: not a PCD file (header starts with {head!r})")
+    pc = o3d.t.io.read_point_cloud(str(path))
+    if "positions" not in pc.point or pc.point.positions.shape[0] == 0:
+        raise FusionError(f"{path}: no points could be read (empty or corrupted point cloud)")
+    return pc
+
+
+def read_pcd(path) -> dict:
+    """Every field of a PCD file (ascii or binary_compressed, read with Open3D) as numpy arrays.
+
+    Beyond the thesis (reader of the public recordings; Sec. F.2.2 input).
+
+    Parameters
+    ----------
+    path : path-like
+        The ``.pcd`` file.
+
+    Returns
+    -------
+    dict
+        ``{"xyz": (N, 3) float64, <field>: (N,) array}`` for the other fields (``intensity``, ``ring``, ...).
+
+    Raises
+    ------
+    FusionError
+        The file is missing or holds no points (empty or corrupted); the message names the file.
+    """
+    pc = _read_cloud(path, pcd_header=True)
+    out = {"xyz": pc.point.positions.numpy().astype(float)}
+    for key in pc.point:
+        if key != "positions":
+            out[key] = pc.point[key].numpy().ravel()
+    return out
 
 
 def write_scan(path: Path, scan: LidarScan) -> Path:
@@ -59,14 +105,8 @@ def read_scan(path: Path, spec: LidarSpec | None = None) -> LidarScan:
     -------
     LidarScan
     """
-    import open3d as o3d
-
     path = Path(path)
-    if not path.is_file():
-        raise FusionError(f"{path}: point-cloud file missing")
-    pc = o3d.t.io.read_point_cloud(str(path))
-    if "positions" not in pc.point or pc.point.positions.shape[0] == 0:
-        raise FusionError(f"{path}: no points could be read (empty or corrupted point cloud)")
+    pc = _read_cloud(path)
     get = lambda k: pc.point[k].numpy().ravel() if k in pc.point else None  # noqa: E731
     return LidarScan.from_arrays(pc.point.positions.numpy().astype(float), get("ring"), get("column"),
                                  get("intensity"), spec=spec, source=str(path))
