@@ -383,6 +383,7 @@ def _cascade_step(k, m, P, S, tau, log):
     n = kpp.size
     Ts, Tc, n_sub, ff_on = scal[0], scal[1], int(scal[2]), scal[3] > 0.0
     mode, alpha, beta, gain, wrap = int(cpar[0]), cpar[1], cpar[2], cpar[3], cpar[4] > 0.0
+    off = int(cpar[5]) if cpar[5] > 0.0 else 2 * n          # where the compensation's inputs start in m
     vint, ist, cint, ird = S[0:n], S[n:2 * n], S[2 * n:3 * n], S[3 * n:4 * n]
     theta, lp, flags = S[4 * n:5 * n], S[5 * n:6 * n], S[6 * n:6 * n + 2]
     w = S[6 * n + 2:]                             # scratch: q, dq, q_cmd, ff, i_apply, i_ref, i_avg
@@ -395,11 +396,11 @@ def _cascade_step(k, m, P, S, tau, log):
             q[j] = np.round(m[j] / res[j]) * res[j]          # encoder_quantise
         dq[j] = 0.0
     if mode == COMP_INCLINATION:
-        deflection_step(m[2 * n:3 * n], m[0:n], beta, wrap, lp, flags[1] > 0.0, gain, dq)
+        deflection_step(m[off:off + n], m[0:n], beta, wrap, lp, flags[1] > 0.0, gain, dq)
         flags[1] = 1.0
     elif mode == COMP_IMU:
         ki = min(k, induced.shape[0] - 1)
-        tilt_step(m[2 * n:5 * n], m[5 * n:8 * n], induced[ki], alpha, Ts, theta, flags[0] > 0.0)
+        tilt_step(m[off:off + 3 * n], m[off + 3 * n:off + 6 * n], induced[ki], alpha, Ts, theta, flags[0] > 0.0)
         flags[0] = 1.0
         deflection_step(theta, m[0:n], beta, wrap, lp, flags[1] > 0.0, gain, dq)
         flags[1] = 1.0
@@ -492,7 +493,7 @@ class CascadeController(CompiledController):
         self._live = table is None
         Qd, QDd = (np.zeros((1, n)), np.zeros((1, n))) if table is None else table
         comp = compensation
-        cpar = np.zeros(5) if comp is None else comp.parameters()
+        cpar = np.zeros(6) if comp is None else np.r_[comp.parameters(), float(getattr(comp, "input_offset", 0))]
         induced = np.zeros((1, n, 3)) if comp is None else comp.induced_table(n)
         n_sub = int(round(self.Ts / g.current_period))
         scal = np.array([self.Ts, g.current_period, n_sub, 1.0 if self.velocity_feedforward else 0.0])
@@ -543,6 +544,8 @@ class CascadeController(CompiledController):
         if self._meas_kind == COMP_INCLINATION:
             parts.append(np.asarray(m["incl"], float))
         elif self._meas_kind == COMP_IMU:
+            if getattr(self.compensation, "input_offset", 0) == 3 * self.n:     # the benchmark's row keeps θ too
+                parts.append(np.asarray(m.get("incl", np.zeros(self.n)), float))
             parts += [np.asarray(m["imu_accel"], float).ravel(), np.asarray(m["imu_gyro"], float).ravel()]
         return np.concatenate(parts)
 
@@ -698,6 +701,9 @@ class DeflectionCompensator:
         acceleration (one evaluation per sample, Python), or no compensation.
     gain : float
         Fraction of the estimate applied (1 = the thesis's ``w'_ie ≈ Δq_i``).
+    input_offset : int
+        Index in the cascade's measurement row where the accelerometer readings start (0: right after q, q̇; the
+        benchmark's row has the inclinations in between, offset 3n).
 
     Returns
     -------
@@ -707,7 +713,8 @@ class DeflectionCompensator:
     mode = COMP_IMU
 
     def __init__(self, lengths, offsets, *, Ts: float = 1e-3, tau: float = 0.5, cutoff_hz: float = 0.1,
-                 induced: str = "reference", gain: float = 1.0):
+                 induced: str = "reference", gain: float = 1.0, input_offset: int = 0):
+        self.input_offset = int(input_offset)
         self.lengths = np.asarray(lengths, float).ravel()
         self.offsets = np.asarray(offsets, float).reshape(self.lengths.size, 3)
         self.Ts = positive("Ts", Ts)

@@ -42,7 +42,8 @@ from functools import lru_cache
 import numpy as np
 
 from flexlib.control import _controller_kernels as _ck
-from flexlib.control.cascade import InclinationCompensator
+from flexlib import lab
+from flexlib.control.cascade import CascadeController, DeflectionCompensator, InclinationCompensator
 from flexlib.control.loop import CompiledController
 
 __all__ = ["Design", "CONTROLLERS", "inclination_matrix", "shaper_impulses", "InclinationCompensator"]
@@ -315,14 +316,23 @@ def _cascade_gains(arm, Ts: float):
     return design_cascade(arm, Ts=Ts)
 
 
+#: low-pass cut-off of the benchmark's deflection estimate: 0.5 Hz so that it acts within the few-second tasks (the
+#: thesis uses 0.1 Hz in Sec. D.4; stated deviation); complementary-filter time constant τ of (D.6), s
+COMP_CUTOFF_HZ, COMP_TAU_S = 0.5, 0.5
+
+
 def _cascade(compensate: bool):
     def make(design: Design):
-        from flexlib.control.cascade import CascadeController
-
         g0 = design.rigid(design.ref.q[0], np.zeros(design.n))[2]
-        comp = InclinationCompensator(design.Ts) if compensate else None
-        return CascadeController(design.arm, design.ref, gains=_cascade_gains(design.arm, design.Ts), Ts=design.Ts,
+        comp = None
+        if compensate:        # the streaming (D.4)-(D.11) estimator on the simulated IMUs of the benchmark's row
+            comp = DeflectionCompensator(design.arm.length, lab.IMU_OFFSETS_M, Ts=design.Ts, tau=COMP_TAU_S,
+                                         cutoff_hz=COMP_CUTOFF_HZ, input_offset=3 * design.n)
+            comp.precompute(design.ref, float(design.ref.t[-1]))
+        ctrl = CascadeController(design.arm, design.ref, gains=_cascade_gains(design.arm, design.Ts), Ts=design.Ts,
                                  compensation=comp, tau_hold=g0)
+        ctrl.needs_imu = compensate
+        return ctrl
     make.__name__ = "make_cascade_comp" if compensate else "make_cascade"
     make.__doc__ = "Paper D cascade (Fig. D.3)" + (" with deflection compensation." if compensate else ".")
     return make

@@ -433,15 +433,20 @@ def _suite_sense(k, y, P, S, out, log):
     S[N + n] = 1.0
 
 
+@numba.njit(cache=True)
+def _gm_recursion(a, w, x0, out):
+    x = x0.copy()
+    for k in range(w.shape[0]):
+        x = a * x + w[k]
+        out[k] = x
+
+
 def _gauss_markov(rng, K, shape, sigma, tau_c, Ts):
     """First-order Gauss-Markov sequence with stationary std ``sigma`` and correlation time ``tau_c``."""
     a = np.exp(-Ts / tau_c)
     w = rng.standard_normal((K,) + shape) * sigma * np.sqrt(1 - a * a)
     out = np.empty((K,) + shape)
-    x = sigma * rng.standard_normal(shape)
-    for k in range(K):
-        x = a * x + w[k]
-        out[k] = x
+    _gm_recursion(a, w, sigma * rng.standard_normal(shape), out)
     return out
 
 

@@ -26,6 +26,7 @@ from .metrics import compute_metrics
 from flexlib.checks import count
 from flexlib.control.loop import JointSensor, closed_loop, stable_substeps
 from flexlib.lab import joint_armature
+from .sensors import BenchmarkSensors, case_seed
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
 
 __all__ = ["TRUTHS", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
@@ -144,7 +145,13 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     y0[n:N] = truth_model.static_equilibrium(q_start)
     if any(ref.impulse_ns):
         y0[N:] = _impulse_velocity(truth_model, y0[:N], np.asarray(ref.impulse_ns, float))
-    sensor = JointSensor(truth_model, inclination_matrix(truth_model))      # ideal q, q̇, link-end inclinations
+    Cincl = inclination_matrix(truth_model)
+    if getattr(ctrl, "needs_imu", False):     # + the virtual lab's STIM300 IMUs (seeded per case)
+        sensor = BenchmarkSensors(truth_model, Cincl, int(round(task.duration_s / Ts)) + 1, Ts,
+                                  case_seed(getattr(factory, "__name__", str(factory)), task.name, payload,
+                                            tuple(np.round(q0, 9)), truth))
+    else:
+        sensor = JointSensor(truth_model, Cincl)      # ideal q, q̇, link-end inclinations
     feas = _feasibility(design, arm_true, limits)
     ctrl.reset()
     out = {"ref": ref, "truth_model": truth_model, "limits": limits, "feasibility": feas, "controller": ctrl}
