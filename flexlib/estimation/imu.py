@@ -775,61 +775,72 @@ def kalman_tilt(theta_acc, gyro_rate, dt, *, q_angle, q_bias, r_angle, bias0=0.0
 # ----------------------------------------------------------------------------------------------------------------
 # the whole chain of Sec. D.3.3 in one call
 # ----------------------------------------------------------------------------------------------------------------
-@numba.njit(cache=True, parallel=True)
-def _planar_compensation_kernel(acc, tan_half, qd, qdd, lengths, offsets, y_out, z_out):
-    """(D.7)-(D.11) for the planar arm of Table D.1 (all joint axes parallel), subtracted from the readings.
+@numba.njit(cache=True)
+def _inclination_kernel(acc, gyro, q, qd, qdd, lengths, offsets, dt, alpha, theta0, start_at_acc, compensate,
+                        th_a, th):
+    """(D.7)-(D.11) compensation, (D.5) and (D.6) in one serial pass over the samples, for the planar arm.
 
-    ``tan_half = tan(q / 2)`` comes from numpy's SIMD tangent (several times faster here than scalar sin and cos);
-    ``cos q = (1 - t^2) / (1 + t^2)``, ``sin q = 2 t / (1 + t^2)`` (exact to rounding; finite at q = pi).
+    For the planar arm of Table D.1 (all joint axes parallel) the recursion reduces to a rotation about z and
+    scalar rates; ``cos q = (1 - t^2) / (1 + t^2)``, ``sin q = 2 t / (1 + t^2)`` with ``t = tan(q / 2)`` (one
+    libm call instead of two; exact to rounding, finite at q = pi). Per sample the tangents, the recursion, the
+    arctangents and the filter run as separate short loops over the links, so that the independent libm calls
+    of one sample can overlap. Returns ``(finite, first_zero)``: ``finite`` is False if any input is NaN/inf
+    (``x * 0`` is NaN only then), ``first_zero`` the first sample with ``a_y = a_z = 0`` after compensation (-1
+    if none); the caller names the bad sample.
     """
-    K, n = tan_half.shape
-    for k in numba.prange(K):
+    K, n = q.shape
+    bad = 0.0
+    first_zero = -1
+    x = theta0.copy()
+    t = np.zeros(n)
+    y = np.empty(n)
+    z = np.empty(n)
+    for k in range(K):
+        if compensate:
+            for i in range(n):
+                t[i] = math.tan(0.5 * q[k, i])
         w = 0.0
         dw = 0.0
         ax = 0.0
         ay = 0.0
         for i in range(n):
-            w += qd[k, i]
-            dw += qdd[k, i]
-            t = tan_half[k, i]
-            u = 1.0 / (1.0 + t * t)
-            c = (1.0 - t * t) * u
-            s = 2.0 * t * u
-            ax, ay = c * ax + s * ay, -s * ax + c * ay                             # R^T a_{i-1}
-            ax -= lengths[i] * w * w                                               # centripetal, (D.9)
-            ay += lengths[i] * dw                                                  # tangential, (D.9) corrected
-            px = offsets[i, 0]
-            py = offsets[i, 1]
-            y_out[k, i] = acc[k, i, 1] - (ax - dw * py - w * w * px)   # (D.10); sensor y = link x (D.11)
-            z_out[k, i] = acc[k, i, 2] - (ay + dw * px - w * w * py)   # sensor z = link y
-
-
-def _finite_fast(name, x):
-    """Float array; the cheap test (a finite sum) first, the element-wise one (naming the sample) on failure."""
-    arr = np.ascontiguousarray(x, dtype=float)
-    if not math.isfinite(float(arr.sum())):
-        _series(name, arr)
-    return arr
-
-
-@numba.njit(cache=True)
-def _cf_columns(th_a, gyro, dt, alpha, theta0, th):
-    K, n = th_a.shape
-    for i in range(n):
-        x = theta0[i]
-        th[0, i] = x
-        for k in range(1, K):
-            x = alpha * (x + gyro[k, i] * dt) + (1.0 - alpha) * th_a[k, i]
-            th[k, i] = x
+            bad += (acc[k, i, 0] + acc[k, i, 1] + acc[k, i, 2] + gyro[k, i] + q[k, i] + qd[k, i] + qdd[k, i]) * 0.0
+            y[i] = acc[k, i, 1]
+            z[i] = acc[k, i, 2]
+            if compensate:
+                w += qd[k, i]
+                dw += qdd[k, i]
+                u = 1.0 / (1.0 + t[i] * t[i])
+                c = (1.0 - t[i] * t[i]) * u
+                s = 2.0 * t[i] * u
+                ax, ay = c * ax + s * ay, -s * ax + c * ay                     # R^T a_{i-1}
+                ax -= lengths[i] * w * w                                       # centripetal, (D.9)
+                ay += lengths[i] * dw                                          # tangential, (D.9) corrected
+                px = offsets[i, 0]
+                py = offsets[i, 1]
+                y[i] -= ax - dw * py - w * w * px            # (D.10); sensor y = link x (D.11)
+                z[i] -= ay + dw * px - w * w * py            # sensor z = link y
+        for i in range(n):
+            if y[i] == 0.0 and z[i] == 0.0 and first_zero < 0:
+                first_zero = k
+            a = math.atan2(y[i], z[i])                                         # (D.5)
+            th_a[k, i] = math.pi if a <= -math.pi else a                       # keep (-pi, pi]
+        for i in range(n):
+            if k > 0:
+                x[i] = alpha * (x[i] + gyro[k, i] * dt) + (1.0 - alpha) * th_a[k, i]     # (D.6)
+            elif start_at_acc:
+                x[i] = th_a[k, i]
+            th[k, i] = x[i]
+    return bad == 0.0, first_zero
 
 
 def estimate_inclination(acc, gyro_rate, q, qd, qdd, dt, tau, *, lengths, offsets, compensate_motion=True,
                          theta0=None):
     """Inclination of every IMU: compensation (D.7)-(D.11), accelerometer angle (D.5), complementary filter (D.6).
 
-    Compiled and fused (no temporaries of the size of the log; samples in parallel threads, then the filter
-    recursion): the same results as :func:`compensate`, :func:`inclination` and :func:`complementary_filter`
-    applied in turn, for the planar arm of Table D.1 (all joint axes parallel).
+    Compiled and fused: one serial pass over the samples (no temporaries of the size of the log) gives the same
+    results as :func:`compensate`, :func:`inclination` and :func:`complementary_filter` applied in turn, for the
+    planar arm of Table D.1 (all joint axes parallel).
 
     Parameters
     ----------
@@ -857,36 +868,32 @@ def estimate_inclination(acc, gyro_rate, q, qd, qdd, dt, tau, *, lengths, offset
     theta_acc, theta : numpy.ndarray, shape (K, n_links)
         Accelerometer inclination (D.5) and complementary-filtered inclination (D.6), rad.
     """
-    q, qd, qdd = (_finite_fast(nm, v) for nm, v in (("q", q), ("qd", qd), ("qdd", qdd)))
+    arrays = {nm: np.ascontiguousarray(v, dtype=float)
+              for nm, v in (("q", q), ("qd", qd), ("qdd", qdd), ("acc", acc), ("gyro_rate", gyro_rate))}
+    q, qd, qdd, a, w = arrays.values()
     if q.ndim != 2 or qd.shape != q.shape or qdd.shape != q.shape:
         raise ValueError(f"q, qd, qdd must have one shape (K, n_links), got {q.shape}, {qd.shape}, {qdd.shape}")
     K, n = q.shape
     L, P = _geometry(lengths, offsets, n)
-    a = _finite_fast("acc", acc)
     if a.shape != (K, n, 3):
         raise ValueError(f"acc must have shape (K, n_links, 3) = {(K, n, 3)}, got {a.shape}")
-    w = _finite_fast("gyro_rate", gyro_rate)
     if w.shape != (K, n):
         raise ValueError(f"gyro_rate must have shape (K, n_links) = {(K, n)}, got {w.shape}")
     dt = _dt(dt)
     alpha = complementary_alpha(tau, dt)
-    if compensate_motion:
-        y, z = np.empty((K, n)), np.empty((K, n))
-        _planar_compensation_kernel(a, np.tan(0.5 * q), qd, qdd, L, P, y, z)
-    else:
-        y, z = a[..., 1], a[..., 2]
-    th_a = np.arctan2(y, z)
-    th_a[th_a <= -np.pi] = np.pi                                  # keep (-pi, pi]
-    zero = (y == 0) & (z == 0)
-    if zero.any():
-        raise ValueError(f"inclination undefined (Eq. (D.5)): a_y = a_z = 0 after compensation at sample "
-                         f"{int(np.argwhere(zero)[0][0])}")
-    th = np.empty((K, n))
     if theta0 is None:
-        x0 = th_a[0].copy()
+        x0 = np.zeros(n)
     else:
         x0 = np.ascontiguousarray(np.broadcast_to(_series("theta0", theta0), (n,)), dtype=float)
-    _cf_columns(th_a, w, dt, alpha, x0, th)
+    th_a, th = np.empty((K, n)), np.empty((K, n))
+    finite, first_zero = _inclination_kernel(a, w, q, qd, qdd, L, P, dt, alpha, x0, theta0 is None,
+                                             bool(compensate_motion), th_a, th)
+    if not finite:
+        for nm, v in arrays.items():
+            _series(nm, v)
+    if first_zero >= 0:
+        raise ValueError(f"inclination undefined (Eq. (D.5)): a_y = a_z = 0 after compensation at sample "
+                         f"{first_zero}")
     return th_a, th
 
 
