@@ -6,6 +6,7 @@ three-link lab arm, Tables 4.1-4.3, C.1, C.2), Paper F (camera and LiDAR).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field  # noqa: F401  (used by the sections below)
 
 import numpy as np
@@ -347,12 +348,69 @@ REFLECTOR_OFFSET_M = (-0.175, 0.0430, 0.0)
 
 
 @dataclass(frozen=True)
+class ImuNoise:
+    """Noise figures of an IMU from its data sheet (Beyond the thesis: the thesis names the STIM300, Sec. D.4).
+
+    In the data sheet's units; the properties give them in SI.
+
+    Parameters
+    ----------
+    gyro_arw_deg_sqrt_h : float
+        Gyro angular random walk (deg/sqrt(h)).
+    gyro_bias_instability_deg_h : float
+        Gyro bias instability (Allan-deviation floor, deg/h).
+    accel_vrw_m_s_sqrt_h : float
+        Accelerometer velocity random walk (m/s/sqrt(h)).
+    accel_bias_instability_mg : float
+        Accelerometer bias instability (mg).
+    source : str
+        Where the figures come from.
+    """
+
+    gyro_arw_deg_sqrt_h: float
+    gyro_bias_instability_deg_h: float
+    accel_vrw_m_s_sqrt_h: float
+    accel_bias_instability_mg: float
+    source: str = ""
+
+    @property
+    def gyro_white_rad_sqrt_s(self) -> float:
+        """Gyro white-noise density (rad/s/sqrt(Hz) = rad/sqrt(s)) from the angular random walk."""
+        return math.radians(self.gyro_arw_deg_sqrt_h) / 60.0
+
+    @property
+    def gyro_bias_rad_s(self) -> float:
+        """Gyro bias instability in rad/s."""
+        return math.radians(self.gyro_bias_instability_deg_h) / 3600.0
+
+    @property
+    def accel_white_m_s2_sqrt_hz(self) -> float:
+        """Accelerometer white-noise density (m/s^2/sqrt(Hz)) from the velocity random walk."""
+        return self.accel_vrw_m_s_sqrt_h / 60.0
+
+    @property
+    def accel_bias_m_s2(self) -> float:
+        """Accelerometer bias instability in m/s^2 (1 mg = 9.80665e-3 m/s^2, standard gravity)."""
+        return self.accel_bias_instability_mg * 1e-3 * 9.80665
+
+
+#: Published STIM300 noise figures, the one place they are written (Safran/Sensonor data sheet TS1524 as quoted by
+#: NavToolkit's ``stim300_model`` and by the STIM300 column of the sensor table in Gao et al., NAVIGATION (ION);
+#: accelerometer of the 10 g range). The data sheet itself is not part of the thesis (Chapter 4 only names the
+#: sensor). :class:`ImuSpec` converts them to SI for the virtual lab; ``flexlib.imu.STIM300`` is this object.
+STIM300_NOISE = ImuNoise(0.15, 0.5, 0.06, 0.05,
+                         source="STIM300 data sheet TS1524 figures as quoted by NavToolkit stim300_model (r9 data "
+                                "sheet): ARW 0.15 deg/sqrt(h), gyro bias instability 0.5 deg/h, VRW 0.06 m/s/sqrt(h), "
+                                "accelerometer bias instability 0.05 mg (10 g)")
+
+
+@dataclass(frozen=True)
 class ImuSpec:
     """A STIM300-class IMU (chapter 4; Sensonor/Safran STIM300 datasheet, 10 g accelerometer version), SI units.
 
-    Noise figures are the datasheet's, as quoted by the NavToolkit ``stim300_model`` (IS4S, citing the STIM300
-    datasheet): gyro angular random walk 0.15 deg/sqrt(h) and bias instability 0.5 deg/h; accelerometer velocity
-    random walk 0.06 m/s/sqrt(h) and bias instability 0.05 mg. The accelerometer bias repeatability (0.75 mg,
+    Noise figures are the datasheet's of :data:`STIM300_NOISE` (as quoted by the NavToolkit ``stim300_model``,
+    IS4S, citing the STIM300 datasheet), converted to SI with ``g = GRAVITY`` for the mg figure (the conversion
+    of :attr:`ImuNoise.accel_bias_m_s2` uses standard gravity). The accelerometer bias repeatability (0.75 mg,
     on/off) is modelled as a constant per-run bias. The sample rate (2000 Hz max) is the datasheet's; the PLC
     reads the IMU at its own period (assumption: every PLC cycle, 1 kHz). The internal low-pass (262 Hz -3 dB,
     datasheet default) is recorded here but not modelled by the virtual lab (it is far above the 0.1 Hz
@@ -372,10 +430,10 @@ class ImuSpec:
         Correlation time of the first-order Gauss-Markov process modelling bias instability (assumption, 100 s).
     """
 
-    gyro_arw_rad_sqrt_s: float = float(np.deg2rad(0.15)) / 60.0
-    gyro_bias_instability_rad_s: float = float(np.deg2rad(0.5)) / 3600.0
-    accel_vrw_m_s_sqrt_s: float = 0.06 / 60.0
-    accel_bias_instability_m_s2: float = 0.05e-3 * GRAVITY
+    gyro_arw_rad_sqrt_s: float = float(np.deg2rad(STIM300_NOISE.gyro_arw_deg_sqrt_h)) / 60.0
+    gyro_bias_instability_rad_s: float = float(np.deg2rad(STIM300_NOISE.gyro_bias_instability_deg_h)) / 3600.0
+    accel_vrw_m_s_sqrt_s: float = STIM300_NOISE.accel_vrw_m_s_sqrt_h / 60.0
+    accel_bias_instability_m_s2: float = STIM300_NOISE.accel_bias_instability_mg * 1e-3 * GRAVITY
     accel_bias_repeatability_m_s2: float = 0.75e-3 * GRAVITY
     sample_rate_hz: float = 2000.0
     bandwidth_hz: float = 262.0
