@@ -363,13 +363,15 @@ def test_fused_pipeline_names_bad_samples():
 def test_write_broad_dataset_trims_a_mat_file(tmp_path):
     import scipy.io as sio
 
+    from flexlib.ingest.broad import write_broad_dataset          # the writer of data/D_broad_imu
+
     fs, n = 285.7142857142857, 3000
     rng = np.random.default_rng(8)
     quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     mat = dict(imu_gyr=rng.normal(size=(n, 3)), imu_acc=rng.normal(size=(n, 3)), opt_quat=quat,
                movement=(np.arange(n) > 1500).astype(np.uint8), sampling_rate=fs)
     sio.savemat(tmp_path / "99_test.mat", mat)
-    names = imu.write_broad_dataset(tmp_path, tmp_path / "out", trials={"99_test": 2.0}, duration_s=5.0)
+    names = write_broad_dataset(tmp_path, tmp_path / "out", trials={"99_test": 2.0}, duration_s=5.0)
     cols = fl.datasets.read_csv(tmp_path / "out" / names[0], required=imu.BROAD_COLUMNS)
     k0 = round(2.0 * fs)
     assert cols["time_s"].size == round(5.0 * fs)
@@ -378,4 +380,4 @@ def test_write_broad_dataset_trims_a_mat_file(tmp_path):
     mat["opt_quat"][k0 + 3] = np.nan                                  # an optical dropout inside the window
     sio.savemat(tmp_path / "99_test.mat", mat)
     with pytest.raises(ValueError, match="sample 3, column 'quat_w'"):
-        imu.write_broad_dataset(tmp_path, tmp_path / "out", trials={"99_test": 2.0}, duration_s=5.0)
+        write_broad_dataset(tmp_path, tmp_path / "out", trials={"99_test": 2.0}, duration_s=5.0)
