@@ -343,6 +343,23 @@ def test_fused_pipeline_equals_the_composition():
     np.testing.assert_allclose(np.vstack([th1, th2[1:]]), th, atol=1e-10)
 
 
+def test_fused_pipeline_at_the_cut_and_far_from_zero():
+    """Its own sine, cosine and arctangent agree with numpy's at the +-pi cut, on the axes and at large angles."""
+    y = np.array([-0.0, 0.0, -1e-300, 1.0, -1.0, 0.0, 3.0, -2.0, 1e-8, 5.0])
+    z = np.array([-9.81, -9.81, -9.81, 0.0, 0.0, 9.81, -3.0, -1e-9, 9.81, 1e8])
+    acc = np.stack([np.zeros_like(y), y, z], -1)[:, None, :]
+    q = np.array([0.0, np.pi, -np.pi, 0.5 * np.pi, 3e5, -4e5, 1e6, -3e7, 2.5, -2.5])[:, None]   # both reductions
+    qd, qdd = 0.3 * np.cos(q), -0.2 * np.sin(q)
+    for comp in (False, True):
+        th_a, _ = imu.estimate_inclination(acc, np.zeros_like(q), q, qd, qdd, 0.01, 0.1, lengths=[1.5],
+                                           offsets=[[-0.185, 0.035, 0.0198]], compensate_motion=comp)
+        a = imu.compensate(acc, q, qd, qdd, [1.5], [[-0.185, 0.035, 0.0198]]) if comp else acc
+        np.testing.assert_allclose(th_a[:, 0], imu.inclination(a[:, 0, 1], a[:, 0, 2]), rtol=0, atol=1e-12)
+        assert np.all(th_a > -np.pi) and np.all(th_a <= np.pi)
+    assert np.all(imu.estimate_inclination(acc[:3], np.zeros((3, 1)), q[:3], 0 * q[:3], 0 * q[:3], 0.01, 0.1,
+                                           lengths=[1.5], offsets=[[0.0, 0.0, 0.0]])[0] == np.pi)
+
+
 def test_fused_pipeline_names_bad_samples():
     t = np.linspace(0, 1, 101)
     q, qd, qdd = _move(t)

@@ -312,62 +312,137 @@ def lowpass(x, dt, cutoff_hz, *, x0=None):
 # ----------------------------------------------------------------------------------------------------------------
 # the whole chain of Sec. D.3.3 in one call
 # ----------------------------------------------------------------------------------------------------------------
-@numba.njit(cache=True)
+# Polynomial sine, cosine and arctangent for the fused chain: libm's are scalar calls and took two thirds of its
+# time; these are branch-free, so the compiler evaluates four samples at once (AVX2). Coefficients: least-squares
+# fits on 400 Chebyshev nodes in 60-digit arithmetic (mpmath) of (sin r - r) / r^3 and (cos r - 1) / r^2 on
+# |r| <= pi/4 and of atan(t) / t on 0 <= t <= 1, in powers of r^2 (t^2). Measured against numpy on 2e6 random
+# arguments (|q| < 1e5 rad, |y|, |z| over 1e-30..1e30): within 2.2e-16 (sin, cos) and 2 ulp (atan2).
+_PIO2_1, _PIO2_2, _PIO2_3 = 1.5707963267341256, 6.077100506303966e-11, 2.0222662487959506e-21   # pi/2, 3 parts
+_REDUCE_MAX = 2.0 ** 19      # |q| (rad) up to which that reduction is exact; beyond it libm is used
+
+
+@numba.njit(inline="always")
+def _sin_cos(q):
+    n = math.floor(q * 0.6366197723675814 + 0.5)                      # nearest multiple of pi/2
+    r = ((q - n * _PIO2_1) - n * _PIO2_2) - n * _PIO2_3             # |r| <= pi/4
+    v = r * r
+    ps = (((((1.5918135932869774e-10 * v - 2.5051131947374594e-08) * v + 2.7557316103105014e-06) * v
+            - 0.0001984126983675979) * v + 0.00833333333333095) * v - 0.16666666666666666)
+    pc = ((((((-1.1368002341468553e-11 * v + 2.0875886806287426e-09) * v - 2.7557315566815476e-07) * v
+             + 2.4801587293694974e-05) * v - 0.0013888888888880777) * v + 0.04166666666666664) * v - 0.5)
+    sr = r + r * v * ps
+    cr = 1.0 + v * pc
+    j = n - 4.0 * math.floor(0.25 * n)                                 # quadrant 0..3
+    odd = j == 1.0 or j == 3.0
+    s = cr if odd else sr
+    c = sr if odd else cr
+    return (-s if j >= 2.0 else s), (-c if (j == 1.0 or j == 2.0) else c)
+
+
+@numba.njit(inline="always")
+def _atan2(y, z):
+    ay = abs(y)
+    az = abs(z)
+    t = min(ay, az) / max(ay, az)
+    u = t * t
+    # atan(t) = t + t^3 P(t^2), P by Horner's rule written out (a loop over a tuple would not be vectorised)
+    p = ((((((-3.6641424019705945e-06 * u + 4.771201609275344e-05) * u - 0.0002963049701102753) * u
+            + 0.0011722975877261023) * u - 0.003335667328371342) * u + 0.007323862432323828) * u
+         - 0.013043846339340715)
+    p = ((((p * u + 0.019642671124276877) * u - 0.02599278341322483) * u + 0.03137134198282533) * u
+         - 0.03574510184877278)
+    p = ((((p * u + 0.03955582672728002) * u - 0.04335310439203438) * u + 0.047590481732853226) * u
+         - 0.0526263723494172)
+    p = ((((p * u + 0.058822784996201596) * u - 0.06666658507416512) * u + 0.07692307027203318) * u
+         - 0.09090909052217105)
+    p = (((p * u + 0.11111111109596034) * u - 0.14285714285677725) * u + 0.1999999999999953) * u - 0.3333333333333333
+    r = t + t * u * p
+    r = (0.5 * math.pi - r) if ay > az else r
+    r = (math.pi - r) if z < 0.0 else r
+    return math.copysign(r, y)
+
+
+_BLOCK = 512                 # samples per block: the block's sines, cosines and angles stay in the L1 cache
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath={"contract"})
 def _inclination_kernel(acc, gyro, q, qd, qdd, lengths, offsets, dt, alpha, theta0, start_at_acc, compensate,
                         th_a, th):
-    """(D.7)-(D.11) compensation, (D.5) and (D.6) in one serial pass over the samples, for the planar arm.
+    """(D.7)-(D.11) compensation, (D.5) and (D.6) in one pass over the samples, block by block, for the planar arm.
 
     For the planar arm of Table D.1 (all joint axes parallel) the recursion reduces to a rotation about z and
-    scalar rates; ``cos q = (1 - t^2) / (1 + t^2)``, ``sin q = 2 t / (1 + t^2)`` with ``t = tan(q / 2)`` (one
-    libm call instead of two; exact to rounding, finite at q = pi). Per sample the tangents, the recursion, the
-    arctangents and the filter run as separate short loops over the links, so that the independent libm calls
-    of one sample can overlap. Returns ``(finite, first_zero)``: ``finite`` is False if any input is NaN/inf
-    (``x * 0`` is NaN only then), ``first_zero`` the first sample with ``a_y = a_z = 0`` after compensation (-1
-    if none); the caller names the bad sample.
+    scalar rates. Per block: the sines and cosines of q (vectorised), the recursion, the arctangents (vectorised),
+    then the filter recursion. Multiply-adds may be fused (``contract``). Returns ``(finite, first_zero)``:
+    ``finite`` is False if any input is NaN/inf (``x * 0`` is NaN only then), ``first_zero`` the first sample
+    with ``a_y = a_z = 0`` after compensation (-1 if none); the caller names the bad sample.
     """
     K, n = q.shape
+    qf = q.reshape(-1)
+    thf = th_a.reshape(-1)
+    sb = np.zeros(_BLOCK * n)
+    cb = np.ones(_BLOCK * n)
+    yb = np.empty(_BLOCK * n)
+    zb = np.empty(_BLOCK * n)
+    x = theta0.copy()
     bad = 0.0
     first_zero = -1
-    x = theta0.copy()
-    t = np.zeros(n)
-    y = np.empty(n)
-    z = np.empty(n)
-    for k in range(K):
+    for k0 in range(0, K, _BLOCK):
+        m = min(_BLOCK, K - k0)
+        j0 = k0 * n
         if compensate:
+            nbig = 0
+            for j in range(m * n):
+                sb[j], cb[j] = _sin_cos(qf[j0 + j])
+                nbig += abs(qf[j0 + j]) > _REDUCE_MAX
+            if nbig > 0:
+                for j in range(m * n):
+                    if abs(qf[j0 + j]) > _REDUCE_MAX:
+                        sb[j] = math.sin(qf[j0 + j])
+                        cb[j] = math.cos(qf[j0 + j])
+        for kk in range(m):
+            k = k0 + kk
+            w = 0.0
+            dw = 0.0
+            ax = 0.0
+            ay = 0.0
             for i in range(n):
-                t[i] = math.tan(0.5 * q[k, i])
-        w = 0.0
-        dw = 0.0
-        ax = 0.0
-        ay = 0.0
-        for i in range(n):
-            bad += (acc[k, i, 0] + acc[k, i, 1] + acc[k, i, 2] + gyro[k, i] + q[k, i] + qd[k, i] + qdd[k, i]) * 0.0
-            y[i] = acc[k, i, 1]
-            z[i] = acc[k, i, 2]
-            if compensate:
-                w += qd[k, i]
-                dw += qdd[k, i]
-                u = 1.0 / (1.0 + t[i] * t[i])
-                c = (1.0 - t[i] * t[i]) * u
-                s = 2.0 * t[i] * u
-                ax, ay = c * ax + s * ay, -s * ax + c * ay                     # R^T a_{i-1}
-                ax -= lengths[i] * w * w                                       # centripetal, (D.9)
-                ay += lengths[i] * dw                                          # tangential, (D.9) corrected
-                px = offsets[i, 0]
-                py = offsets[i, 1]
-                y[i] -= ax - dw * py - w * w * px            # (D.10); sensor y = link x (D.11)
-                z[i] -= ay + dw * px - w * w * py            # sensor z = link y
-        for i in range(n):
-            if y[i] == 0.0 and z[i] == 0.0 and first_zero < 0:
-                first_zero = k
-            a = math.atan2(y[i], z[i])                                         # (D.5)
-            th_a[k, i] = math.pi if a <= -math.pi else a                       # keep (-pi, pi]
-        for i in range(n):
-            if k > 0:
-                x[i] = alpha * (x[i] + gyro[k, i] * dt) + (1.0 - alpha) * th_a[k, i]     # (D.6)
-            elif start_at_acc:
-                x[i] = th_a[k, i]
-            th[k, i] = x[i]
+                bad += (acc[k, i, 0] + acc[k, i, 1] + acc[k, i, 2] + gyro[k, i] + q[k, i] + qd[k, i] + qdd[k, i]) * 0.0
+                y = acc[k, i, 1]
+                z = acc[k, i, 2]
+                if compensate:
+                    w += qd[k, i]
+                    dw += qdd[k, i]
+                    c = cb[kk * n + i]
+                    s = sb[kk * n + i]
+                    ax, ay = c * ax + s * ay, -s * ax + c * ay                 # R^T a_{i-1}
+                    ax -= lengths[i] * w * w                                   # centripetal, (D.9)
+                    ay += lengths[i] * dw                                      # tangential, (D.9) corrected
+                    px = offsets[i, 0]
+                    py = offsets[i, 1]
+                    y -= ax - dw * py - w * w * px           # (D.10); sensor y = link x (D.11)
+                    z -= ay + dw * px - w * w * py           # sensor z = link y
+                yb[kk * n + i] = y
+                zb[kk * n + i] = z
+        nzero = 0
+        for j in range(m * n):
+            thf[j0 + j] = _atan2(yb[j], zb[j])                                # (D.5)
+            nzero += (yb[j] == 0.0) & (zb[j] == 0.0)
+        if nzero > 0 and first_zero < 0:
+            for j in range(m * n):
+                if yb[j] == 0.0 and zb[j] == 0.0:
+                    first_zero = k0 + j // n
+                    break
+        for k in range(k0, k0 + m):
+            for i in range(n):
+                a = th_a[k, i]
+                if a <= -math.pi:
+                    a = math.pi                                                # keep (-pi, pi]
+                    th_a[k, i] = a
+                if k > 0:
+                    x[i] = alpha * (x[i] + gyro[k, i] * dt) + (1.0 - alpha) * a    # (D.6)
+                elif start_at_acc:
+                    x[i] = a
+                th[k, i] = x[i]
     return bad == 0.0, first_zero
 
 
@@ -375,9 +450,10 @@ def estimate_inclination(acc, gyro_rate, q, qd, qdd, dt, tau, *, lengths, offset
                          theta0=None):
     """Inclination of every IMU: compensation (D.7)-(D.11), accelerometer angle (D.5), complementary filter (D.6).
 
-    Compiled and fused: one serial pass over the samples (no temporaries of the size of the log) gives the same
-    results as :func:`compensate`, :func:`inclination` and :func:`complementary_filter` applied in turn, for the
-    planar arm of Table D.1 (all joint axes parallel).
+    Compiled and fused: one pass over the samples, block by block (no temporaries of the size of the log), gives
+    the results of :func:`compensate`, :func:`inclination` and :func:`complementary_filter` applied in turn, for
+    the planar arm of Table D.1 (all joint axes parallel), to within a few units in the last place (its sine,
+    cosine and arctangent are polynomials, and multiply-adds may be fused: ~1e-15 rad).
 
     Parameters
     ----------
