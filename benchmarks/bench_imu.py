@@ -1,6 +1,6 @@
 """Speed of the Paper D inclination chain: one hour of three IMUs at 2 kHz, (D.7)-(D.11) compensation, (D.5), (D.6).
 
-Target from the issue: <= 1 s for the hour (7.2 million samples per IMU). The log is processed in one-minute chunks
+Target from issue 17: <= 0.3 s for the hour (7.2 million samples per IMU). The log is processed in one-minute chunks
 (the filter state is carried across, as a real-time loop would), each chunk the same synthetic minute of arm
 motion with sensor noise: the content does not change the work done. The ratio is to a plain Python loop over the
 same arithmetic (``math`` module), timed on two seconds of the same data in the same run and scaled per sample.
@@ -83,7 +83,7 @@ def main():
     assert np.abs(ref - th).max() < 1e-9, np.abs(ref - th).max()
     t_py_hour = t_py * (3600 * FS) / n_py
     print(f"one hour of 3 IMUs at 2 kHz ({int(3600 * FS)} samples x 3), compensation (D.7)-(D.11) + (D.5) + (D.6): "
-          f"{t_hour:.3f} s wall (target <= 1 s; {3600 / t_hour:.0f}x real time), {cpu_hour:.3f} s CPU over all threads "
+          f"{t_hour:.3f} s wall (target <= 0.3 s; {3600 / t_hour:.0f}x real time), {cpu_hour:.3f} s CPU over all threads "
           f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     print(f"  plain Python loop, same arithmetic: {t_py:.3f} s for 2 s of data -> {t_py_hour:.0f} s per hour "
           f"(ratio {t_py_hour / t_hour:.0f}x)")
