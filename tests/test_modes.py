@@ -355,3 +355,36 @@ def test_fast_lookup_bad_input(table):
             table.values_at(0.0, bad)
     with pytest.raises(ValueError, match="q3"):
         table.at(np.zeros(3), np.array([0.0, np.nan, 0.0]))
+
+
+def test_fast_lookup_error_names_the_angle_and_its_range(table):
+    for q2, q3, name in ((float("nan"), 0.0, "q2"), (0.0, -math.inf, "q3"), (np.float64(np.inf), 0.0, "q2"),
+                         (np.float32(0.0), np.float32(np.nan), "q3"), (0, None, "q3")):
+        with pytest.raises(ValueError, match=rf"{name} must be a finite joint angle .*wrapped to \[-pi, pi\)"):
+            table.at(q2, q3)
+
+
+def test_every_lookup_path_gives_the_same_bits(table):
+    """Python floats (fast path), numpy and integer scalars, 0-d arrays, values_at and the vectorised lookup are
+    one compiled blend: their numbers agree exactly, and the boundary masses are Python floats."""
+    rng = np.random.default_rng(3)
+    pts = np.r_[rng.uniform(-7.0, 7.0, (20, 2)), [[math.pi, -math.pi], [0.0, 0.0]]]
+    many = table.at(pts[:, 0], pts[:, 1])
+    fields = fl.modes.ModeSample._fields
+    for j, (q2, q3) in enumerate(pts):
+        ref = table.at(float(q2), float(q3))
+        flat = table.values_at(float(q2), float(q3))
+        for other in (table.at(q2, q3), table.at(np.array(q2), np.array(q3)), table.at(float(q2), np.float64(q3))):
+            for s, r in zip(other, ref, strict=True):
+                for f in fields:
+                    assert np.array_equal(getattr(s, f), getattr(r, f)), f
+        for i, (s, r) in enumerate(zip(many, ref)):
+            for f in fields:
+                assert np.array_equal(getattr(s, f)[j], getattr(r, f)), f
+            assert all(type(getattr(r, f)) is float for f in ("m_D", "J_D", "M_D"))
+            for (link, f, a, b, shape) in table.layout:
+                if link == i:
+                    got = [r.m_D, r.J_D, r.M_D] if f == "boundary" else getattr(r, f)
+                    assert np.array_equal(np.ravel(got), flat[a:b]), f
+    ints = table.at(1, -2)
+    assert np.array_equal(ints[2].z, table.at(1.0, -2.0)[2].z) and ints[0].z.shape == (2, 2)

@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import functools
 import math
+import operator
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 from scipy.optimize import brentq
@@ -689,9 +690,20 @@ def arm_polylines(arm, q_r, modes: Sequence[LinkModes] | None = None, mode: int 
 
 
 # ------------------------------------------------------------------------------------------ lookup table
-@dataclass(frozen=True)
-class ModeSample:
-    """Interpolated modal quantities of one link (see :class:`ModeTable`)."""
+class ModeSample(NamedTuple):
+    """Interpolated modal quantities of one link (see :class:`ModeTable`, Section C.3).
+
+    A named tuple, so that :meth:`ModeTable.at` builds each sample in one step; read it by field name.
+
+    Attributes
+    ----------
+    beta, omega, freq_hz, phi_e, dphi_e, v, w : ndarray (n_modes,)
+        As in :class:`LinkModes` (1/m, rad/s, Hz, -, 1/m, kg, kg m).
+    z : ndarray (n_modes, n_modes)
+        Cross moments Eq. (C.52), kg.
+    m_D, J_D, M_D : float
+        Boundary masses Eqs. (C.69)-(C.73) (kg, kg m^2, kg m).
+    """
 
     beta: np.ndarray
     omega: np.ndarray
@@ -789,12 +801,14 @@ class ModeTable:
         self._freq_idx = np.array([np.arange(a, b) for (li, f, a, b, _) in self._layout if f == "freq_hz"])
         self._step_rad = math.radians(step)
         self._ng = ng
+        self._rows, self._row_getters = _row_table(data, bm)
+        self._rows_shape = self._rows.shape[2:]
 
     def _blend(self, q2: float, q3: float) -> np.ndarray:
         """All tabulated values at (q2, q3): bilinear interpolation of the four surrounding grid rows."""
         if not (math.isfinite(q2) and math.isfinite(q3)):
             raise ValueError(f"q2 and q3 must be finite joint angles (rad), got q2={q2!r}, q3={q3!r}")
-        return _bilinear_kernel()[0](self._flat, self._step_rad, float(q2), float(q3))
+        return _bilinear_kernel().blend(self._flat, self._step_rad, float(q2), float(q3))
 
     def values_at(self, q2, q3) -> np.ndarray:
         """Every tabulated number at (q2, q3) as one flat vector (the fast path for a 1 kHz control loop).
@@ -854,89 +868,85 @@ class ModeTable:
         list of ModeSample, one per link. For arrays of K angles (vectorised lookup) every field gets a leading
         axis of length K (``freq_hz`` (K, n_modes), ``z`` (K, n_modes, n_modes), ``m_D`` (K,), ...).
         """
-        if np.ndim(q2) or np.ndim(q3):
-            return self._at_many(q2, q3)
-        v = self._blend(_as_angle("q2", q2), _as_angle("q3", q3))
+        if type(q2) is not float or type(q3) is not float:          # fast path: two Python floats
+            if isinstance(q2, float) and isinstance(q3, float):     # numpy float64 (np.ndim would cost 1 us each)
+                q2, q3 = float(q2), float(q3)
+            elif np.ndim(q2) or np.ndim(q3):
+                return self._at_many(q2, q3)
+            else:
+                q2, q3 = _as_angle("q2", q2), _as_angle("q3", q3)
+        if not (math.isfinite(q2) and math.isfinite(q3)):
+            _as_angle("q2", q2)
+            _as_angle("q3", q3)                                       # one of the two raises, naming its angle
+        V = np.empty(self._rows_shape)
+        b1, b2, b3 = _bilinear_kernel().blend_rows(self._rows, self._step_rad, q2, q3, V)
+        g1, g2, g3 = self._row_getters
+        new = tuple.__new__
+        return [new(ModeSample, g1(V) + b1), new(ModeSample, g2(V) + b2), new(ModeSample, g3(V) + b3)]
+
+    def _at_many(self, q2, q3) -> list[ModeSample]:
+        a2, a3 = np.broadcast_arrays(np.asarray(q2, dtype=float), np.asarray(q3, dtype=float))
+        shape = a2.shape
+        a2, a3 = np.ascontiguousarray(a2.ravel()), np.ascontiguousarray(a3.ravel())
+        for name, a in (("q2", a2), ("q3", a3)):
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{name} must hold finite joint angles (rad; any finite value, wrapped to [-pi, pi)), "
+                                 f"got {a[~np.isfinite(a)][:3]!r}")
+        V = _bilinear_kernel().blend_many(self._flat, self._step_rad, a2, a3).reshape(shape + (-1,))
         out = []
-        new = object.__new__
         for fields, bnd in self._slices:
-            d = {f: v[sl] for f, sl in fields}
-            d["z"] = d["z"].reshape(self._zshape)
-            d["m_D"], d["J_D"], d["M_D"] = v[bnd].tolist()
-            sample = new(ModeSample)  # frozen dataclass filled directly: __init__ would dominate the lookup
-            sample.__dict__.update(d)
-            out.append(sample)
+            d = {f: V[..., sl] for f, sl in fields}
+            d["z"] = d["z"].reshape(shape + self._zshape)
+            d["m_D"], d["J_D"], d["M_D"] = (V[..., bnd.start + k] for k in range(3))
+            out.append(ModeSample(**d))
         return out
 
 
-def _at_many_impl(self, q2, q3) -> list[ModeSample]:
-    a2, a3 = np.broadcast_arrays(np.asarray(q2, dtype=float), np.asarray(q3, dtype=float))
-    shape = a2.shape
-    a2, a3 = np.ascontiguousarray(a2.ravel()), np.ascontiguousarray(a3.ravel())
-    for name, a in (("q2", a2), ("q3", a3)):
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"{name} must hold finite joint angles (rad), got {a[~np.isfinite(a)][:3]!r}")
-    V = _bilinear_kernel()[1](self._flat, self._step_rad, a2, a3).reshape(shape + (-1,))
-    out = []
-    for fields, bnd in self._slices:
-        d = {f: V[..., sl] for f, sl in fields}
-        d["z"] = d["z"].reshape(shape + self._zshape)
-        d["m_D"], d["J_D"], d["M_D"] = (V[..., bnd.start + k] for k in range(3))
-        sample = object.__new__(ModeSample)
-        sample.__dict__.update(d)
-        out.append(sample)
-    return out
+def _row_table(data: dict, bm: np.ndarray):
+    """The scalar lookup's table (ng, ng, n_rows, n_modes) and how :meth:`ModeTable.at` reads a blend of it.
 
-
-ModeTable._at_many = _at_many_impl
+    Per link: the seven vector fields as rows of length n_modes, then the n_modes rows of z; after the three links
+    the nine boundary masses (link-major, zero-padded to whole rows). The fields of a sample are then single
+    C-level subscripts of one blended (n_rows, n_modes) array (one ``itemgetter`` per link) instead of slices and
+    reshapes. Returns the table and the three itemgetters.
+    """
+    ng, n = data["z"].shape[1], data["z"].shape[3]
+    vectors = _TABLE_FIELDS[:-1]
+    per_link = len(vectors) + n
+    n_rows = 3 * per_link
+    rows = np.zeros((ng, ng, n_rows + -(-9 // n), n))
+    for i in range(3):
+        o = i * per_link
+        for r, f in enumerate(vectors):
+            rows[:, :, o + r] = data[f][i]
+        rows[:, :, o + len(vectors):o + per_link] = data["z"][i]
+    rows.reshape(ng, ng, -1)[:, :, n_rows * n:n_rows * n + 9] = np.moveaxis(bm, 0, 2).reshape(ng, ng, 9)
+    getters = tuple(operator.itemgetter(*range(o, o + len(vectors)), slice(o + len(vectors), o + per_link))
+                    for o in range(0, n_rows, per_link))
+    return rows, getters
 
 
 def _as_angle(name: str, x) -> float:
-    """A finite float (fast path for Python and numpy scalars), else ValueError naming the parameter."""
+    """A finite float (fast path for Python and numpy scalars), else ValueError naming the parameter and its range."""
     if type(x) is float:
         v = x
     else:
         try:
             v = float(x)
         except (TypeError, ValueError):
-            raise ValueError(f"{name} must be a finite joint angle (rad), got {x!r}") from None
+            v = math.nan
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite joint angle (rad), got {x!r}")
+        raise ValueError(f"{name} must be a finite joint angle (rad; any finite value, wrapped to [-pi, pi)), "
+                         f"got {x!r}")
     return v
 
 
 @functools.lru_cache(maxsize=1)
 def _bilinear_kernel():
-    """Compiled bilinear blend on the periodic [-pi, pi] grid (numba, cached on disk)."""
-    import numba
+    """The compiled bilinear blends (numba, cached on disk; imported on first use, numba being heavy)."""
+    from flexlib.models import _mode_kernels
 
-    @numba.njit(cache=True)
-    def blend(flat, step, q2, q3):
-        ng = flat.shape[0]
-        two_pi = 2.0 * np.pi
-        u = ((q2 + np.pi) % two_pi) / step
-        w = ((q3 + np.pi) % two_pi) / step
-        a = min(int(u), ng - 2)
-        b = min(int(w), ng - 2)
-        fa = u - a
-        fb = w - b
-        out = np.empty(flat.shape[2])
-        c00 = (1.0 - fa) * (1.0 - fb)
-        c01 = (1.0 - fa) * fb
-        c10 = fa * (1.0 - fb)
-        c11 = fa * fb
-        for k in range(flat.shape[2]):
-            out[k] = c00 * flat[a, b, k] + c01 * flat[a, b + 1, k] + c10 * flat[a + 1, b, k] + c11 * flat[a + 1, b + 1, k]
-        return out
-
-    @numba.njit(cache=True)
-    def blend_many(flat, step, q2, q3):
-        out = np.empty((q2.shape[0], flat.shape[2]))
-        for j in range(q2.shape[0]):
-            out[j] = blend(flat, step, q2[j], q3[j])
-        return out
-
-    return blend, blend_many
+    return _mode_kernels
 
 
 # --------------------------------------------------------------------------------- hub-mass inference
