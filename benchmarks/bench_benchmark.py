@@ -1,6 +1,7 @@
 """Speed of the controller benchmark (issue 11): closed loop vs real time, grid throughput with 1 and 2 workers,
-and the ModeTable lookup (compiled bilinear blend vs scipy's RegularGridInterpolator, plus its accuracy on the
-10 deg grid against the direct clamped-mass solution). Ratios in one run; nothing asserts a time.
+and the ModeTable lookup (issue 17: the compiled scalar ``at`` against a plain-numpy bilinear baseline and
+scipy's RegularGridInterpolator, plus the 10 deg grid's accuracy against the direct clamped-mass solution).
+Ratios in one run; nothing asserts a time.
 ``python benchmarks/bench_benchmark.py --no-grid`` skips the Dask part.
 """
 from __future__ import annotations
@@ -13,7 +14,7 @@ import time
 import numpy as np
 
 import flexlib as fl
-from _timing import best_of
+from _timing import best_of, best_per_call
 
 
 def closed_loop_speed() -> None:
@@ -38,8 +39,28 @@ def closed_loop_speed() -> None:
           f"{5.0 / wall:.0f}x real time (target >= 50x)")
 
 
+def _plain_at(tab, q2: float, q3: float) -> list:
+    """Baseline: the same bilinear lookup in plain Python + numpy on the table's public arrays (data, boundary)."""
+    step = math.radians(tab.step_deg)
+    last = tab.grid_deg.size - 2
+    u = ((q2 + math.pi) % (2 * math.pi)) / step
+    w = ((q3 + math.pi) % (2 * math.pi)) / step
+    a, b = min(int(u), last), min(int(w), last)
+    fa, fb = u - a, w - b
+    c = ((1 - fa) * (1 - fb), (1 - fa) * fb, fa * (1 - fb), fa * fb)
+
+    def blend(arr):
+        return c[0] * arr[a, b] + c[1] * arr[a, b + 1] + c[2] * arr[a + 1, b] + c[3] * arr[a + 1, b + 1]
+
+    out = []
+    for i in range(3):
+        m_D, J_D, M_D = blend(tab.boundary[i]).tolist()
+        out.append(fl.modes.ModeSample(**{f: blend(tab.data[f][i]) for f in tab.data}, m_D=m_D, J_D=J_D, M_D=M_D))
+    return out
+
+
 def lookup_speed() -> None:
-    """ModeTable.at: compiled bilinear vs scipy, and the 10 deg grid's accuracy."""
+    """ModeTable.at (scalar, 10 deg grid): compiled vs a plain-numpy baseline and scipy, and the grid's accuracy."""
     from scipy.interpolate import RegularGridInterpolator
 
     arm = fl.lab.three_link_arm(2.0)
@@ -49,30 +70,30 @@ def lookup_speed() -> None:
     g = np.deg2rad(tab.grid_deg)
     interp = {f: RegularGridInterpolator((g, g), np.moveaxis(tab.data[f], 0, 2)) for f in tab.data}
     rng = np.random.default_rng(0)
-    pts = rng.uniform(-math.pi, math.pi, (2000, 2))
-    tab.at(0.1, 0.2)
+    pts = rng.uniform(-math.pi, math.pi, (500, 2))
+    floats = [(float(q2), float(q3)) for q2, q3 in pts]
+    for q2, q3 in floats[:20]:
+        for s, r in zip(tab.at(q2, q3), _plain_at(tab, q2, q3)):
+            for f in s._fields:
+                np.testing.assert_allclose(getattr(s, f), getattr(r, f), rtol=1e-12, atol=1e-15)
 
-    def fast():
-        for q2, q3 in pts:
-            tab.at(q2, q3)
+    def scipy_at(q2, q3):
+        p = np.array([q2, q3])                             # inside [-pi, pi] already
+        for f in interp:
+            interp[f](p)
 
-    def fast_freq():
-        for q2, q3 in pts:
-            tab.freq_hz_at(q2, q3)
-
-    def scipy_path():
-        for q2, q3 in pts[:200]:
-            p = np.array([q2, q3])
-            for f in interp:
-                interp[f](p)
-
-    t_at = best_of(fast, 3) / len(pts)
-    t_freq = best_of(fast_freq, 3) / len(pts)
-    t_vec = best_of(lambda: tab.at(pts[:, 0], pts[:, 1]), 3) / len(pts)
-    t_sp = best_of(scipy_path, 3) / 200
-    print(f"ModeTable 10 deg build {build:.1f} s; lookup: at {t_at * 1e6:.1f} us, freq_hz_at {t_freq * 1e6:.1f} us, "
-          f"vectorised at {t_vec * 1e6:.2f} us/lookup, scipy interpolators {t_sp * 1e6:.0f} us "
-          f"({t_sp / t_at:.0f}x; target <= 10 us)")
+    t = best_per_call({"at": tab.at, "freq": tab.freq_hz_at, "plain": lambda q2, q3: _plain_at(tab, q2, q3)},
+                      floats[:100], 40)
+    t_at, t_freq, t_plain = t["at"], t["freq"], t["plain"]
+    t_at_np = best_per_call({"at": tab.at}, pts[:100], 40)["at"]      # rows of an array: numpy float64 angles
+    t_sp = best_per_call({"scipy": scipy_at}, floats[:20], 5)["scipy"]
+    t_vec = best_of(lambda: tab.at(pts[:, 0], pts[:, 1]), 7) / len(pts)
+    print(f"ModeTable 10 deg build {build:.1f} s")
+    print(f"  at (scalar, Python floats)   : {t_at * 1e6:6.2f} us   [target <= 5 us]")
+    print(f"  at (numpy float64 angles)    : {t_at_np * 1e6:6.2f} us")
+    print(f"  plain numpy baseline         : {t_plain * 1e6:6.1f} us   (ratio {t_plain / t_at:.1f}x)")
+    print(f"  scipy interpolators          : {t_sp * 1e6:6.0f} us   (ratio {t_sp / t_at:.0f}x)")
+    print(f"  freq_hz_at {t_freq * 1e6:.2f} us; vectorised at {t_vec * 1e6:.2f} us/lookup")
     worst = 0.0
     for q2, q3 in pts[:12]:
         direct = np.array([m.freq_hz for m in fl.modes.arm_modes(arm, [0.0, q2, q3], 2)])
