@@ -106,3 +106,20 @@ def test_no_analysis_imports_the_ingest_writers():
         if "flexlib.ingest" in text or "from ..ingest" in text or "from .ingest" in text:
             offenders.append(str(path.relative_to(ROOT)))
     assert not offenders, offenders
+
+
+def test_modes_keeps_every_public_name_after_the_split():
+    """``flexlib.models.modes`` (``fl.modes``) gathers the clamped-mass modes, the lookup table and the studies
+    (issue 17.6): every name it exported before, the same objects as in their new homes."""
+    from flexlib.models import clamped_modes, mode_studies, mode_table, modes
+
+    before = {"LinkModes", "characteristic", "characteristic_thesis_c39", "link_modes", "BoundaryMasses",
+              "boundary_masses", "arm_modes", "ModeTable", "wrap_angle", "fit_hub_masses", "CLAMPED_FREE_BETA_L",
+              "det_f_printed_f12", "count_roots_below", "arm_polylines"}
+    assert set(modes.__all__) == before
+    homes = (clamped_modes, mode_table, mode_studies)
+    for name in before | {"ModeSample", "_certified"}:
+        obj = getattr(modes, name)
+        assert getattr(fl.modes, name) is obj
+        assert sum(getattr(home, name, None) is obj for home in homes) >= 1, name
+    assert importlib.import_module("flexlib.modes") is modes
