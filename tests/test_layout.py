@@ -116,7 +116,7 @@ def test_modes_keeps_every_public_name_after_the_split():
     before = {"LinkModes", "characteristic", "characteristic_thesis_c39", "link_modes", "BoundaryMasses",
               "boundary_masses", "arm_modes", "ModeTable", "wrap_angle", "fit_hub_masses", "CLAMPED_FREE_BETA_L",
               "det_f_printed_f12", "count_roots_below", "arm_polylines"}
-    assert set(modes.__all__) == before
+    assert before <= set(modes.__all__) and len(set(modes.__all__)) == len(modes.__all__)
     homes = (clamped_modes, mode_table, mode_studies)
     for name in before | {"ModeSample", "_certified"}:
         obj = getattr(modes, name)

@@ -1,20 +1,16 @@
 """Compiled (numba) bilinear blends of the :class:`~flexlib.models.modes.ModeTable` lookup (Section C.3).
 
-Kept in their own file so that edits of the table class do not invalidate numba's on-disk cache. The grid is
-uniform over one period [-pi, pi] of both joint angles (its two ends are the same configuration); every blend
-goes through :func:`blend_into`, so the scalar, flat and vectorised lookups give the same bits.
+Kept in their own file so that edits of the table class do not invalidate numba's on-disk cache; imported at
+the first lookup (numba is heavy to import). The grid is uniform over one period [-pi, pi] of both joint angles
+(its two ends are the same configuration); every blend goes through :func:`blend_into`, so the scalar, flat and
+vectorised lookups give the same bits.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-
-def _njit(f):
-    try:
-        import numba
-    except ImportError:        # pragma: no cover - numba is pinned
-        return f
-    return numba.njit(cache=True, fastmath=False)(f)
+_njit = numba.njit(cache=True, fastmath=False)
 
 
 @_njit

@@ -11,25 +11,11 @@ Section C.3): the names of ``fl.modes``, gathered from the files that hold them.
 """
 from __future__ import annotations
 
+from . import clamped_modes, mode_studies, mode_table
 from .clamped_modes import (CLAMPED_FREE_BETA_L, BoundaryMasses, LinkModes, _certified, arm_modes, boundary_masses,
                             characteristic, characteristic_thesis_c39, count_roots_below, det_f_printed_f12,
                             link_modes)
 from .mode_studies import arm_polylines, fit_hub_masses
 from .mode_table import ModeSample, ModeTable, wrap_angle
 
-__all__ = [
-    "LinkModes",
-    "characteristic",
-    "characteristic_thesis_c39",
-    "link_modes",
-    "BoundaryMasses",
-    "boundary_masses",
-    "arm_modes",
-    "ModeTable",
-    "wrap_angle",
-    "fit_hub_masses",
-    "CLAMPED_FREE_BETA_L",
-    "det_f_printed_f12",
-    "count_roots_below",
-    "arm_polylines",
-]
+__all__ = [*clamped_modes.__all__, *mode_table.__all__, *mode_studies.__all__]
