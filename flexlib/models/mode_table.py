@@ -213,12 +213,14 @@ class ModeTable:
     def at(self, q2, q3) -> list[ModeSample]:
         """Interpolated modal quantities of links 1..3 at joint angles q2, q3 (rad, wrapped to [-pi, pi)).
 
-        Bilinear interpolation on the grid (Section C.3), compiled; a few microseconds per call.
+        Bilinear interpolation on the grid (Section C.3), compiled; about 5 us per scalar call on the workbook's
+        2-core machine (``benchmarks/bench_benchmark.py``), fastest with Python floats. The numbers are those of
+        :meth:`values_at` and of the vectorised call, bit for bit.
 
         Parameters
         ----------
-        q2, q3 : float
-            Joint angles, rad (any finite value).
+        q2, q3 : float or array_like
+            Joint angles, rad (any finite value); arrays broadcast against each other (vectorised lookup).
 
         Returns
         -------
