@@ -29,7 +29,8 @@ from typing import Callable, Mapping
 import numba
 import numpy as np
 
-from flexlib.checks import positive
+from flexlib import lab
+from flexlib.checks import count, positive
 from flexlib.control.loop import CompiledController
 from flexlib.estimation import imu
 from flexlib.estimation.stream import complementary_alpha_of, deflection_step, lowpass_beta, tilt_step
@@ -87,9 +88,7 @@ class CascadeGains:
 
 # ------------------------------------------------------------------------------------------ plant data
 def _drive_data(arm, drives):
-    from flexlib.lab import lab_drives
-
-    d = lab_drives() if drives is None else drives
+    d = lab.lab_drives() if drives is None else drives
     n = arm.n_links
     N = np.asarray(arm.gear_ratio, float)[:n]
     Kt = np.asarray(arm.motor_torque_constant, float)[:n]
@@ -124,13 +123,9 @@ def joint_inertia_range(arm, *, rotor_inertia=None, n_grid: int = 24) -> tuple[n
     -------
     (J_min, J_max) : ndarrays (n,), kg m^2
     """
-    from flexlib.checks import count
-    from flexlib.lab import lab_drives
-
     count("n_grid", n_grid, minimum=4)
     n = arm.n_links
-    Jm = np.asarray(lab_drives().rotor_inertia if rotor_inertia is None else rotor_inertia, float)[:n]
-    N = np.asarray(arm.gear_ratio, float)[:n]
+    drives = None if rotor_inertia is None else replace(lab.lab_drives(), rotor_inertia=tuple(rotor_inertia))
     ang = np.linspace(-np.pi, np.pi, n_grid, endpoint=False)
     J_lo, J_hi = np.empty(n), np.empty(n)
     for i in range(n):
@@ -152,7 +147,7 @@ def joint_inertia_range(arm, *, rotor_inertia=None, n_grid: int = 24) -> tuple[n
             J += arm.payload_inertia + arm.payload_kg * abs(pos) ** 2
             vals.append(J)
         J_lo[i], J_hi[i] = min(vals), max(vals)
-    refl = N**2 * Jm
+    refl = lab.joint_armature(arm, drives)          # N² J_m, the one home of the armature
     return J_lo + refl, J_hi + refl
 
 
@@ -335,8 +330,6 @@ def encoder_quantise(q, gear_ratio, bits: int):
     -------
     ndarray, same shape as ``q``: ``round(q N 2^bits / 2π) 2π / (N 2^bits)``. Beyond the thesis (sensor model).
     """
-    from flexlib.checks import count
-
     count("bits", bits, minimum=1, maximum=32)
     res = 2 * np.pi / (np.asarray(gear_ratio, float) * 2.0**bits)
     return np.round(np.asarray(q, float) / res) * res

@@ -43,8 +43,10 @@ import numpy as np
 
 from flexlib.control import _controller_kernels as _ck
 from flexlib import lab
-from flexlib.control.cascade import CascadeController, DeflectionCompensator, InclinationCompensator
+from flexlib.control.cascade import (CascadeController, DeflectionCompensator, InclinationCompensator, design_cascade,
+                                     joint_inertia_range)
 from flexlib.control.loop import CompiledController
+from flexlib.models.modes import ModeTable
 
 __all__ = ["Design", "CONTROLLERS", "inclination_matrix", "shaper_impulses", "InclinationCompensator"]
 
@@ -159,8 +161,6 @@ class Design:
 
 @lru_cache(maxsize=16)
 def _inertia_max(arm) -> np.ndarray:
-    from flexlib.control.cascade import joint_inertia_range
-
     return joint_inertia_range(arm)[1]   # with the reflected rotor inertia of lab_drives
 
 
@@ -262,8 +262,6 @@ def _shape(x: np.ndarray, impulses, Ts: float) -> np.ndarray:
 
 @lru_cache(maxsize=8)
 def _mode_table(arm):
-    from flexlib.models.modes import ModeTable
-
     return ModeTable(arm, n_modes=2, step_deg=30.0)
 
 
@@ -311,8 +309,6 @@ def _ct_params(design: Design, kp: float, kd: float) -> tuple:
 # ------------------------------------------------------------------------------------------------ Paper D cascade
 @lru_cache(maxsize=8)
 def _cascade_gains(arm, Ts: float):
-    from flexlib.control.cascade import design_cascade
-
     return design_cascade(arm, Ts=Ts)
 
 

@@ -38,7 +38,10 @@ import numba
 import numpy as np
 
 from .. import lab
+from flexlib.control import trajectory
+from flexlib.control.cascade import CascadeController, DeflectionCompensator, design_cascade, encoder_quantise
 from flexlib.control.loop import Step, closed_loop
+from flexlib.models.amm import AssumedModesModel
 from flexlib.workbook.datasets import write_csv, write_json
 
 __all__ = ["sensor_kinematics", "SensorSuite", "ClosedLoopRun", "run_closed_loop",
@@ -182,8 +185,6 @@ def truth_model(payload_kg: float = 2.0, q_r0_deg=Q0_DEG, n_modes: int = 3):
     -------
     AssumedModesModel
     """
-    from flexlib.models.amm import AssumedModesModel
-
     arm = lab.three_link_arm(payload_kg)
     return AssumedModesModel(arm, n_modes=n_modes, q_r0=np.deg2rad(q_r0_deg), armature=lab.joint_armature(arm))
 
@@ -580,8 +581,6 @@ def quintic_reference(q0_deg, qf_deg, t_f: float, t_start: float = 0.0, *, t_end
     -------
     callable
     """
-    from flexlib.control import trajectory
-
     q0, qf = np.deg2rad(q0_deg), np.deg2rad(qf_deg)
     table = None
     if t_end is not None and Ts is not None:
@@ -614,8 +613,6 @@ def make_inclination_sim(seed: int, Ts: float = 1e-3):
     -------
     dict of column name -> array (CSV columns with units in the names)
     """
-    from flexlib.control import trajectory
-
     model = truth_model(2.0)
     n, nf = model.n_links, model.n_modes
     t = np.arange(int(round(1.0 / Ts)) + 1) * Ts
@@ -648,8 +645,6 @@ def make_inclination_sim(seed: int, Ts: float = 1e-3):
 def _closed_loop_case(*, q0_deg, qf_deg, t_f, t_pre, t_post, compensate, seed, Ts=1e-3, payload_kg=2.0,
                       tau=0.5, cutoff_hz=0.1, noise=True):
     """One closed-loop run (pre-hold, move, post-hold); returns the model, the run, the reference."""
-    from flexlib.control.cascade import CascadeController, DeflectionCompensator, design_cascade
-
     model = truth_model(payload_kg, q_r0_deg=q0_deg)
     arm = lab.three_link_arm(payload_kg)          # the controller's arm: rotors come from the drive data
     q_eq = np.concatenate([np.deg2rad(q0_deg), model.static_equilibrium(np.deg2rad(q0_deg))])
@@ -674,8 +669,6 @@ CL_T_PRE, CL_T_F, CL_T_POST, CL_DECIM = 0.5, 5.0, 4.5, 10
 
 
 def _gains(arm, Ts):
-    from flexlib.control.cascade import design_cascade
-
     key = (arm, Ts)
     if key not in _GAINS:
         _GAINS[key] = design_cascade(arm, Ts=Ts)
@@ -937,8 +930,6 @@ def generate(data_root: Path, seed: int) -> list[str]:
     write_json(d / "truth.json", truth)
     written.append(d.name)
     # ---- D_joint3_move
-    from flexlib.control import trajectory
-    from flexlib.control.cascade import encoder_quantise
 
     d = data_root / "D_joint3_move"
     d.mkdir(parents=True, exist_ok=True)

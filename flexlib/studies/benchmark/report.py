@@ -10,6 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from flexlib.checks import count
+from flexlib.config import fast_mode
+from flexlib.workbook.plotting import figure_path, use_style
+
+from .runner import run_grid, simulate_case
 
 __all__ = ["FULL_GRID", "FAST_GRID", "ROBUST_GRID", "TABLE_NAME", "results_path", "notebook_grid", "figures",
            "best_and_worst", "summary", "unstable_cases"]
@@ -38,8 +42,6 @@ def results_path():
     Path
         Beyond the thesis.
     """
-    from flexlib.workbook.plotting import figure_path
-
     return figure_path(TABLE_NAME, kind="table", suffix=".csv")
 
 
@@ -58,9 +60,6 @@ def notebook_grid(fast=None):
         One row per case (Beyond the thesis).
     """
     import pandas as pd
-
-    from flexlib.config import fast_mode
-    from .runner import run_grid
 
     fast = fast_mode() if fast is None else bool(fast)
     path = results_path()
@@ -109,8 +108,6 @@ def unstable_cases(df, refine: int = 4):
         ``"integrator"`` or ``"error"`` for a case that raised). Beyond the thesis.
     """
     import pandas as pd
-
-    from .runner import simulate_case
 
     refine = count("refine", refine, minimum=2)
     bad = df[~(df["ok"].astype(bool) & df["stable"].fillna(False).astype(bool))]
@@ -169,9 +166,6 @@ def figures(df) -> dict:
         (Beyond the thesis).
     """
     import matplotlib.pyplot as plt
-
-    from flexlib.workbook.plotting import use_style
-    from .runner import simulate_case
 
     use_style()
     out = {}

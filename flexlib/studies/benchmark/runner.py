@@ -22,10 +22,11 @@ from functools import lru_cache
 import numpy as np
 
 from flexlib.control.controllers import CONTROLLERS, Design, inclination_matrix
-from .metrics import compute_metrics
+from .metrics import METRIC_NAMES, compute_metrics
 from flexlib.checks import count
 from flexlib.control.loop import JointSensor, closed_loop, stable_substeps
-from flexlib.lab import joint_armature
+from flexlib.lab import joint_armature, three_link_arm
+from flexlib.models.amm import AssumedModesModel
 from .sensors import BenchmarkSensors, case_seed
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
 
@@ -51,8 +52,6 @@ def lab_arm(payload_kg: float, ei_factor: float = 1.0):
     ArmParams
         Beyond the thesis.
     """
-    from flexlib.lab import three_link_arm
-
     arm = three_link_arm(payload_kg=float(payload_kg))
     return dataclasses.replace(arm, EI=tuple(float(e * ei_factor) for e in arm.EI))
 
@@ -119,8 +118,6 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     ValueError
         Unknown names, a task outside the workspace, or a controller returning NaN / a wrong-length torque.
     """
-    from flexlib.models.amm import AssumedModesModel
-
     factory, task, payload, q0 = _resolve(controller, task, payload_kg, config)
     substep_factor = count("substep_factor", substep_factor)
     if truth not in TRUTHS:
@@ -227,8 +224,6 @@ def run_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts
     """
     t0 = time.perf_counter()
     sim = simulate_case(controller, task, payload_kg, config, truth=truth, Ts=Ts)
-    from .metrics import METRIC_NAMES
-
     if sim["run"] is None or not sim["stable"]:
         res = {k: float("nan") for k in METRIC_NAMES}
     else:
