@@ -14,7 +14,7 @@ import numba
 import numpy as np
 
 from flexlib.control.loop import Step
-from flexlib.virtual_lab.paper_d import SensorSuite, _suite_sense
+from flexlib.virtual_lab.paper_d_sensors import SensorSuite, _suite_sense
 
 __all__ = ["BenchmarkSensors", "case_seed"]
 
