@@ -505,7 +505,7 @@ def generate(data_root: Path, seed: int) -> list[str]:
                         "w_tip_m": w_e[0]}
             if case == "uncompensated":
                 imu = {"t_s": np.arange(K) * Ts}
-                enc = sens.read(0, F[0], G[0], PL[0], qr)["q"]
+                enc = encoder_quantise(qr, model.arm.gear_ratio, lab.lab_drives().encoder_bits)
                 for i in range(model.n_links):
                     imu[f"q{i + 1}_enc_rad"] = np.full(K, enc[i])
                     acc = np.zeros((K, 3))

@@ -288,39 +288,6 @@ class SensorSuite:
                                      gravity=tuple(m.gravity_vector))
         return F, G, P, PL[:, -1]
 
-    def read(self, k, F, G, PL, q_r):
-        """Sensor readings of sample ``k`` in the frames of (D.11), with the STIM300/AT960 errors (Sec. D.4).
-
-        Parameters
-        ----------
-        k : int
-            Sample index (selects the pre-drawn noise).
-        F : ndarray (n, 2)
-            True specific force [along, across] each link, m/s^2.
-        G : ndarray (n,)
-            True angular rates, rad/s.
-        PL : ndarray (2,)
-            True reflector position, m.
-        q_r : ndarray (n,)
-            True joint angles, rad.
-
-        Returns
-        -------
-        dict
-            ``q`` (encoder), ``imu_accel`` (n, 3), ``imu_gyro`` (n, 3), ``tracker`` (2,).
-        """
-        n = self.model.n_links
-        acc = np.zeros((n, 3))
-        acc[:, 1], acc[:, 2] = F[:, 0], F[:, 1]           # accelerometer frame of (D.11): y along, z across
-        gyr = np.zeros((n, 3))
-        gyr[:, 0] = G                                       # x axis = link z axis (out of the plane)
-        acc += self.acc_white[k] + self.acc_bias[k]
-        gyr += self.gyr_white[k] + self.gyr_bias[k]
-        d = np.hypot(*(PL - np.asarray(self.tracker.position_m)))
-        sig = 0.5 * (self.tracker.mpe_const_m + self.tracker.mpe_per_m * d)
-        return {"q": np.round(q_r / self._enc_res) * self._enc_res, "imu_accel": acc,           # encoder_quantise
-                "imu_gyro": gyr, "tracker": PL + sig * self.trk_white[k]}
-
 
 @numba.njit(cache=True)
 def _suite_kin(Q, QD, QDD, P):
