@@ -603,13 +603,14 @@ def prescribed_eval(qr, qdr, qddr, yf, theta, out, tau_r):
     return prescribed_w(qr, qdr, qddr, yf, theta, workspace(theta), np.empty(N), np.empty(N), out, tau_r)
 
 
-def prescribed_run(yf0, QR, QDR, QDDR, substeps, h, A, bw, cs, theta, YF, TAU):
+def prescribed_run(yf0, QR, QDR, QDDR, substeps, h, A, bw, cs, theta, YF, TAU, QDDF):
     """Integrate Eq. (E.8) over the uniform grid of the prescribed joint motion ``QR, QDR, QDDR`` (K, n).
 
     Each grid interval is split into ``substeps`` fixed steps h (grid spacing / substeps). Stage i of substep s
     of interval k sits at the fraction ``θ = (s + c[i]) / substeps`` of the interval; the joint inputs there are
     the linear interpolation ``(1 - θ) X[k] + θ X[k+1]`` of the grid values (exactly the grid values at the
-    interval ends).
+    interval ends). A first stage at the start of the interval (``c[0] = 0``, every explicit tableau) of the
+    first substep is the grid-point evaluation itself and is not evaluated again.
 
     Parameters
     ----------
@@ -637,6 +638,8 @@ def prescribed_run(yf0, QR, QDR, QDDR, substeps, h, A, bw, cs, theta, YF, TAU):
         Output: ``[q_f, q̇_f]`` at every grid point.
     TAU : numpy.ndarray, shape (K, n)
         Output: the joint torques at every grid point [N m].
+    QDDF : numpy.ndarray, shape (K, m)
+        Output: the modal accelerations q̈_f at every grid point [m/s²].
 
     Returns
     -------
@@ -657,13 +660,23 @@ def prescribed_run(yf0, QR, QDR, QDDR, substeps, h, A, bw, cs, theta, YF, TAU):
     qddr = np.empty(n)
     tau_r = np.empty(n)
     y = yf0.copy()
+    m = m2 // 2
+    reuse = cs[0] == 0.0           # stage 0 of substep 0 is the grid-point evaluation
     for k in range(Kg):
         YF[k, :] = y
-        prescribed_w(QR[k], QDR[k], QDDR[k], y, theta, wk, q, qd, tmp, TAU[k])
+        ok0 = prescribed_w(QR[k], QDR[k], QDDR[k], y, theta, wk, q, qd, tmp, TAU[k])
+        for i in range(m):
+            QDDF[k, i] = tmp[m + i]
         if k == Kg - 1:
             break
         for s in range(substeps):
             for st in range(ns):
+                if reuse and s == 0 and st == 0:
+                    if not ok0:
+                        return k
+                    for i in range(m2):
+                        Ks[0, i] = tmp[i]
+                    continue
                 th = (s + cs[st]) / substeps
                 for j in range(n):
                     qr[j] = (1.0 - th) * QR[k, j] + th * QR[k + 1, j]

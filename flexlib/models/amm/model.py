@@ -796,10 +796,16 @@ class AssumedModesModel:
         q = np.zeros(N)
         q[:n] = q_r
         kf = self.k_diag[n:]
+        kern, p = self._kernels, self.params        # the compiled g(q) (equal to the generated code's)
+        zero, M_, c_, g_ = np.zeros(N), np.empty((N, N)), np.empty(N), np.empty(N)
+
+        def grav_f(qq):
+            kern.mcg(np.ascontiguousarray(qq, dtype=float), zero, p, M_, c_, g_)
+            return g_[n:].copy()
 
         def resid(qf):
             q[n:] = qf
-            return kf * qf + self.gravity(q)[n:]
+            return kf * qf + grav_f(q)
 
         qf = np.zeros(m)
         r = resid(qf)
@@ -811,7 +817,7 @@ class AssumedModesModel:
             for k in range(m):
                 e = np.zeros(m)
                 e[k] = 1e-6 * max(1e-3, abs(qf[k]))
-                Jac[:, k] += (self.gravity(np.r_[q_r, qf + e])[n:] - self.gravity(np.r_[q_r, qf - e])[n:]) / (2 * e[k])
+                Jac[:, k] += (grav_f(np.r_[q_r, qf + e]) - grav_f(np.r_[q_r, qf - e])) / (2 * e[k])
             qf = qf - np.linalg.solve(Jac, r)
             r = resid(qf)
         if np.max(np.abs(r)) <= tol * scale:
@@ -892,7 +898,8 @@ class AssumedModesModel:
         if method in _sim.FIXED_STEP_TABLEAUS:
             A, bw, cs = _sim.fixed_step_tableau(method)
             h = dt / substeps
-            done = kern.prescribed_run(yf0, QR, QDR, QDDR, substeps, h, A, bw, cs, self.theta, YF, TAU)
+            qdd_f = np.empty((K, m))
+            done = kern.prescribed_run(yf0, QR, QDR, QDDR, substeps, h, A, bw, cs, self.theta, YF, TAU, qdd_f)
             if done < K - 1:
                 raise FloatingPointError(f"simulate_prescribed ({method}) diverged at t = {t[done]:.6g} s "
                                          f"with step {h} s; use more substeps")
@@ -913,19 +920,17 @@ class AssumedModesModel:
 
             _, YF, nfev = _sim.reference(f, yf0, t, method="DOP853", rtol=rtol, atol=atol)
             YF = np.ascontiguousarray(YF)
-            for k in range(K):
-                kern.prescribed_eval(QR[k], QDR[k], QDDR[k], YF[k], self.theta, np.empty(2 * m), TAU[k])
+            qdd_f = np.empty((K, m))
+            tmp = np.empty(2 * m)
+            for k in range(K):      # torques and modal accelerations at the grid
+                kern.prescribed_eval(QR[k], QDR[k], QDDR[k], YF[k], self.theta, tmp, TAU[k])
+                qdd_f[k] = tmp[m:]
             info.update(nfev=nfev, rtol=rtol, atol=atol)
         else:
             raise ValueError(f"method must be 'rk4', 'rk8' or 'DOP853', got {method!r}")
         wall = time.perf_counter() - t0
         q = np.hstack([QR, YF[:, :m]])
         qd = np.hstack([QDR, YF[:, m:]])
-        qdd_f = np.empty((K, m))
-        tmp = np.empty(2 * m)
-        for k in range(K):      # modal accelerations at the grid (cheap next to the run)
-            kern.prescribed_eval(QR[k], QDR[k], QDDR[k], YF[k], self.theta, tmp, np.empty(n))
-            qdd_f[k] = tmp[m:]
         info.update(joint_torque=TAU, qdd_f=qdd_f)
         en = self.energy(q, qd).as_dict() if energies else {}
         return _sim.SimResult(t=t.copy(), q=q, qd=qd, energies=en, method=method, wall_s=wall, info=info)
