@@ -8,25 +8,31 @@ from __future__ import annotations
 import numpy as np
 
 
-def _njit(f):
+def _njit(f=None, *, inline="never"):
+    if f is None:
+        return lambda g: _njit(g, inline=inline)
     try:
         import numba
     except ImportError:        # pragma: no cover - numba is pinned
         return f
-    return numba.njit(cache=True, fastmath=False)(f)
+    return numba.njit(cache=True, fastmath=False, inline=inline)(f)
 
 
 @_njit
 def _kin_all(q, qd, L, x, J, Jd):
     """Tip position, J and J̇ (E.1)-(E.3) of the rigid planar arm (written into x, J, Jd)."""
     n = q.size
+    _kin_w(q, qd, L, x, J, Jd, np.empty(n), np.empty(n), np.empty(n))
+
+
+@_njit(inline="always")
+def _kin_w(q, qd, L, x, J, Jd, cs, sn, ths):
+    """:func:`_kin_all` with the work arrays cos θ_i, sin θ_i, θ̇_i (n,) given (and left filled)."""
+    n = q.size
     th = 0.0
     thd = 0.0
     x[0] = 0.0
     x[1] = 0.0
-    cs = np.empty(n)
-    sn = np.empty(n)
-    ths = np.empty(n)
     for i in range(n):
         th += q[i]
         thd += qd[i]
@@ -65,15 +71,24 @@ def _rigid_mc(q, qd, L, m_rod, rot, m_tip, M, c):
         cs[i] = np.cos(th)
         sn[i] = np.sin(th)
         thd[i] = w
+    _rigid_mc_w(cs, sn, thd, L, m_rod, rot, m_tip, M, c, np.empty((2, n)), np.empty(2), np.empty(2),
+                np.empty((2, n)))
+
+
+@_njit(inline="always")
+def _rigid_mc_w(cs, sn, thd, L, m_rod, rot, m_tip, M, c, Jp, ap, base_a, Jb):
+    """M_rr and c_r from cos θ_i, sin θ_i, θ̇_i (n,) with the work arrays Jp, Jb (2, n), ap, base_a (2,)."""
+    n = cs.size
     for a in range(n):
         c[a] = 0.0
         for b in range(n):
             M[a, b] = 0.0
-    Jp = np.zeros((2, n))
-    ap = np.zeros(2)          # J̇ q̇ of the point
-    # Jb, base_a: J and J̇q̇ of the base of link i (joint i), accumulated
-    base_a = np.zeros(2)
-    Jb = np.zeros((2, n))
+    for r in range(2):
+        ap[r] = 0.0           # J̇ q̇ of the point
+        base_a[r] = 0.0       # Jb, base_a: J and J̇q̇ of the base of link i (joint i), accumulated
+        for k in range(n):
+            Jp[r, k] = 0.0
+            Jb[r, k] = 0.0
     for i in range(n):
         for frac_id in range(2):
             frac = 0.5 if frac_id == 0 else 1.0
@@ -103,7 +118,7 @@ def _rigid_mc(q, qd, L, m_rod, rot, m_tip, M, c):
         base_a[1] += -L[i] * thd[i] * thd[i] * sn[i]
 
 
-@_njit
+@_njit(inline="always")
 def _inv_spd(A, out, tmp):
     """out = A⁻¹ for a small SPD matrix by Gauss-Jordan without pivoting (tmp: n x n work)."""
     n = A.shape[0]
@@ -125,7 +140,7 @@ def _inv_spd(A, out, tmp):
                         out[i, j] -= f * out[k, j]
 
 
-@_njit
+@_njit(inline="always")
 def _wpinv_k(J, Winv, identity, lam2, out, WJt):
     """out = W⁻¹Jᵀ(J W⁻¹ Jᵀ + lam2 I)⁻¹ for a 2 x n J (identity: W = I); returns the undamped det(J W⁻¹ Jᵀ).
 
@@ -160,7 +175,7 @@ def _wpinv_k(J, Winv, identity, lam2, out, WJt):
     return det0
 
 
-@_njit
+@_njit(inline="always")
 def _proj_apply(Jp, J, v, out):
     """out = (I - Jp J) v."""
     n = v.size
@@ -174,14 +189,29 @@ def _proj_apply(Jp, J, v, out):
 
 
 @_njit
+def _clik_work(n):
+    """Work arrays of :func:`_clik_acc_w` for n joints (allocated once per run)."""
+    return (np.empty(2), np.empty((2, n)), np.empty((2, n)), np.empty(n), np.empty(n), np.empty(n), np.empty(2),
+            np.empty((n, 2)), np.empty((n, 2)), np.empty((1, 1)), np.empty(n), np.empty(n), np.empty((n, n)),
+            np.empty(n), np.empty((n, n)), np.empty((n, n)), np.empty((n, 2)), np.empty((2, n)), np.empty(2),
+            np.empty(2), np.empty((2, n)))
+
+
+@_njit
 def _clik_acc_k(q, qd, xdes, xddes, xdddes, L, m_rod, rot, m_tip, method, proj, beta, Kp, Kv, lam2_fixed, w0,
                 lam_max, qdd):
     """Case accelerations (E.30)-(E.32) for methods 0 LMJA, 1 LMKE, 2 GMKE; returns a status (0 ok, 1 singular)."""
+    return _clik_acc_w(q, qd, xdes, xddes, xdddes, L, m_rod, rot, m_tip, method, proj, beta, Kp, Kv, lam2_fixed,
+                       w0, lam_max, qdd, _clik_work(q.size))
+
+
+@_njit(inline="always")
+def _clik_acc_w(q, qd, xdes, xddes, xdddes, L, m_rod, rot, m_tip, method, proj, beta, Kp, Kv, lam2_fixed, w0,
+                lam_max, qdd, wk):
+    """:func:`_clik_acc_k` with the work arrays ``wk`` of :func:`_clik_work` (no allocation per call)."""
     n = q.size
-    x = np.empty(2)
-    J = np.empty((2, n))
-    Jd = np.empty((2, n))
-    _kin_all(q, qd, L, x, J, Jd)
+    (x, J, Jd, cs, sn, ths, b, WJt, Jp, dummy, v, pv, M, c, Minv, tmp, JM, Jpt, ap, base_a, Jb) = wk
+    _kin_w(q, qd, L, x, J, Jd, cs, sn, ths)
     lam2 = lam2_fixed
     s0 = 0.0
     s1 = 0.0
@@ -195,7 +225,6 @@ def _clik_acc_k(q, qd, xdes, xddes, xdddes, L, m_rod, rot, m_tip, method, proj, 
         w = np.sqrt(max(s0 * s1 - c01 * c01, 0.0))
         if w < w0:
             lam2 = max(lam2, (lam_max * (1.0 - w / w0)) ** 2)
-    b = np.empty(2)
     for r in range(2):
         jdq = 0.0
         for k in range(n):
@@ -210,14 +239,9 @@ def _clik_acc_k(q, qd, xdes, xddes, xdddes, L, m_rod, rot, m_tip, method, proj, 
     ev0, ev1 = xddes[0] - xd0, xddes[1] - xd1
     b[0] += Kp[0, 0] * ep0 + Kp[0, 1] * ep1 + Kv[0, 0] * ev0 + Kv[0, 1] * ev1
     b[1] += Kp[1, 0] * ep0 + Kp[1, 1] * ep1 + Kv[1, 0] * ev0 + Kv[1, 1] * ev1
-    WJt = np.empty((n, 2))
-    Jp = np.empty((n, 2))
-    dummy = np.empty((1, 1))
     det0 = _wpinv_k(J, dummy, True, lam2, Jp, WJt)
     if lam2 == 0.0 and det0 == 0.0:
         return 1
-    v = np.empty(n)
-    pv = np.empty(n)
     for a in range(n):
         v[a] = -beta * qd[a]
     if method == 0 or (method == 1 and proj == 0):
@@ -226,13 +250,8 @@ def _clik_acc_k(q, qd, xdes, xddes, xdddes, L, m_rod, rot, m_tip, method, proj, 
         for a in range(n):
             qdd[a] = Jp[a, 0] * b[0] + Jp[a, 1] * b[1] + pv[a]
         return 0
-    M = np.empty((n, n))
-    c = np.empty(n)
-    _rigid_mc(q, qd, L, m_rod, rot, m_tip, M, c)
-    Minv = np.empty((n, n))
-    tmp = np.empty((n, n))
+    _rigid_mc_w(cs, sn, ths, L, m_rod, rot, m_tip, M, c, Jpt, ap, base_a, Jb)    # θ_i, θ̇_i as in _kin_w
     _inv_spd(M, Minv, tmp)
-    JM = np.empty((n, 2))
     _wpinv_k(J, Minv, False, lam2, JM, WJt)
     if method == 2:
         for a in range(n):
@@ -255,10 +274,11 @@ def _clik_euler_k(q0, qd0, h, nsteps, every, Xd, Xdd, Xddd, L, m_rod, rot, m_tip
     q = q0.copy()
     qd = qd0.copy()
     qdd = np.empty(n)
+    wk = _clik_work(n)
     k_out = 0
     for s in range(nsteps + 1):
-        st = _clik_acc_k(q, qd, Xd[s], Xdd[s], Xddd[s], L, m_rod, rot, m_tip, method, proj, beta, Kp, Kv, lam2, w0,
-                         lam_max, qdd)
+        st = _clik_acc_w(q, qd, Xd[s], Xdd[s], Xddd[s], L, m_rod, rot, m_tip, method, proj, beta, Kp, Kv, lam2, w0,
+                         lam_max, qdd, wk)
         if st != 0:
             return s
         if s % every == 0:

@@ -156,7 +156,11 @@ def evaluate(coefficients, t_f, t):
         raise ValueError(f"t must be finite; sample {bad} is {t[bad]}")
     inside = ((t >= 0) & (t <= T))[:, None]
     s = np.clip(t, 0.0, T)[:, None]
-    powers = s ** np.arange(6)
+    k = np.arange(6)
+    powers = np.empty((t.size, 6))
+    powers[inside[:, 0]] = s[inside[:, 0]] ** k              # the held ends share one row of powers each
+    powers[t > T] = np.float64(T) ** k
+    powers[t < 0] = np.float64(0.0) ** k
     q = powers @ c
     qd = (powers[:, :5] * np.arange(1, 6)) @ c[1:]
     qdd = (powers[:, :4] * np.array([2.0, 6.0, 12.0, 20.0])) @ c[2:]
