@@ -333,3 +333,92 @@ def rigid_jacobian_dot(q, qd, lengths) -> np.ndarray:
     th, thd = np.cumsum(q, axis=-1), np.cumsum(qd, axis=-1)
     cols = -lengths * thd[..., None, :] * np.stack([np.cos(th), np.sin(th)], axis=-2)
     return np.flip(np.cumsum(np.flip(cols, axis=-1), axis=-1), axis=-1)
+
+
+
+__all__ += ["planar3_wrist", "planar3_ik"]
+
+
+def _planar3_args(p, phi, lengths):
+    p = np.asarray(p, dtype=float)
+    if p.shape[-1:] != (2,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"p must be finite tip positions with 2 entries in the last axis, got shape {p.shape}")
+    phi = np.asarray(phi, dtype=float)
+    if not np.all(np.isfinite(phi)):
+        raise ValueError("phi contains NaN or inf")
+    L = _check("lengths", lengths, 3)
+    if np.any(L <= 0):
+        raise ValueError(f"lengths must be positive (m), got {L}")
+    return p, phi, L
+
+
+def planar3_wrist(p, phi, lengths):
+    """Wrist of the planar three-link arm for tip p and last-link angle φ, and the elbow cosine it needs.
+
+    ``w = p - ℓ₃[cos φ, sin φ]`` and ``cos q₂ = (|w|² - ℓ₁² - ℓ₂²) / (2ℓ₁ℓ₂)`` (law of cosines of the two-link
+    sub-chain, Sec. E.5); the wrist is reachable when ``|cos q₂| <= 1``, i.e. ``|ℓ₁ - ℓ₂| <= |w| <= ℓ₁ + ℓ₂``.
+
+    Parameters
+    ----------
+    p : array_like (..., 2)
+        Tip positions, m.
+    phi : float or array_like (...)
+        Absolute angle q₁ + q₂ + q₃ of link 3, rad.
+    lengths : array_like (3,)
+        Link lengths, m (> 0).
+
+    Returns
+    -------
+    wx, wy : ndarray (...)
+        Wrist position, m.
+    r2 : ndarray (...)
+        Squared wrist distance |w|², m².
+    c2 : ndarray (...)
+        Elbow cosine cos q₂ before clipping (outside [-1, 1] when the wrist is out of reach).
+    """
+    p, phi, L = _planar3_args(p, phi, lengths)
+    wx = p[..., 0] - L[2] * np.cos(phi)
+    wy = p[..., 1] - L[2] * np.sin(phi)
+    r2 = wx**2 + wy**2
+    return wx, wy, r2, (r2 - L[0] ** 2 - L[1] ** 2) / (2 * L[0] * L[1])
+
+
+def planar3_ik(p, phi, lengths, elbow: float) -> np.ndarray:
+    """Inverse kinematics of the rigid planar three-link arm with the absolute angle φ of the last link held.
+
+    The wrist of :func:`planar3_wrist` is reached by the two-link sub-chain: ``q₂ = elbow · arccos(cos q₂)``
+    (the cosine clipped to [-1, 1]), ``q₁ = atan2(w_y, w_x) - atan2(ℓ₂ sin q₂, ℓ₁ + ℓ₂ cos q₂)``,
+    ``q₃ = φ - q₁ - q₂``: the inverse of (E.1) on the self-motion manifold of Sec. E.5 (one point of it per φ and
+    elbow sign). The one implementation of the planar three-link IK (the self-motion manifold of
+    :mod:`flexlib.control.redundancy`, the Cartesian tasks of the benchmark). Points out of reach are not refused
+    here (the clip puts them on the workspace boundary); the callers check reachability in their task's terms.
+
+    Parameters
+    ----------
+    p : array_like (..., 2)
+        Tip positions, m.
+    phi : float or array_like (...)
+        Absolute angle q₁ + q₂ + q₃ of link 3, rad (broadcast against the points).
+    lengths : array_like (3,)
+        Link lengths ℓ₁, ℓ₂, ℓ₃, m (> 0).
+    elbow : {1, -1}
+        Sign of q₂ (the two families of the two-link sub-chain).
+
+    Returns
+    -------
+    ndarray (..., 3)
+        Joint angles, rad.
+
+    Examples
+    --------
+    >>> q = planar3_ik([3.0, 1.5], 0.3, [1.5, 1.5, 1.5], -1)
+    >>> rigid_forward(q, [1.5, 1.5, 1.5]).round(12)
+    array([3. , 1.5])
+    """
+    if elbow not in (1, -1):
+        raise ValueError(f"elbow must be 1 or -1, got {elbow!r}")
+    wx, wy, _, c2 = planar3_wrist(p, phi, lengths)
+    L = np.asarray(lengths, dtype=float)
+    q2 = elbow * np.arccos(np.clip(c2, -1.0, 1.0))
+    q1 = np.arctan2(wy, wx) - np.arctan2(L[1] * np.sin(q2), L[0] + L[1] * np.cos(q2))
+    return np.stack([q1, q2, np.asarray(phi, dtype=float) - q1 - q2], axis=-1)

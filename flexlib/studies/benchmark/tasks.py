@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flexlib.models import kinematics as _kin
+
 __all__ = ["Task", "Reference", "TASKS", "CONFIGS", "CIRCLE_CENTER_M", "CIRCLE_RADIUS_M", "CIRCLE_SPEED_M_S",
            "rigid_tip", "ik_fixed_orientation", "torque_limits", "speed_limits"]
 
@@ -107,7 +109,7 @@ class Reference:
 
 
 def rigid_tip(q, lengths) -> np.ndarray:
-    """Rigid planar forward kinematics of the tip (Eq. (E.1)): ``Σ ℓ_i [cos φ_i, sin φ_i]``, ``φ_i = Σ_{j≤i} q_j``.
+    """Rigid planar forward kinematics of the tip (Eq. (E.1)): :func:`flexlib.models.kinematics.rigid_forward`.
 
     Parameters
     ----------
@@ -121,10 +123,7 @@ def rigid_tip(q, lengths) -> np.ndarray:
     ndarray (..., 2)
         Tip position, m.
     """
-    q = np.asarray(q, dtype=float)
-    phi = np.cumsum(q, axis=-1)
-    L = np.asarray(lengths, dtype=float)
-    return np.stack([np.sum(L * np.cos(phi), axis=-1), np.sum(L * np.sin(phi), axis=-1)], axis=-1)
+    return _kin.rigid_forward(q, lengths)
 
 
 def ik_fixed_orientation(p, phi, lengths, elbow: float, *, name: str = "task") -> np.ndarray:
@@ -146,28 +145,23 @@ def ik_fixed_orientation(p, phi, lengths, elbow: float, *, name: str = "task") -
     Returns
     -------
     ndarray (K, 3)
-        Joint angles, rad. Beyond the thesis.
+        Joint angles, rad (:func:`flexlib.models.kinematics.planar3_ik`, unwrapped along the path). Beyond the
+        thesis.
 
     Raises
     ------
     ValueError
         If a point is outside the reachable workspace (the wrist farther than ℓ1 + ℓ2 or nearer than |ℓ1 - ℓ2|).
     """
-    l1, l2, l3 = (float(x) for x in lengths)
+    l1, l2, _ = (float(x) for x in lengths)
     p = np.atleast_2d(np.asarray(p, dtype=float))
-    w = p - l3 * np.array([math.cos(phi), math.sin(phi)])
-    r2 = np.sum(w**2, axis=1)
-    c2 = (r2 - l1**2 - l2**2) / (2 * l1 * l2)
+    _, _, r2, c2 = _kin.planar3_wrist(p, phi, lengths)
     margin = 1e-3
     if np.any(c2 > 1 - margin) or np.any(c2 < -1 + margin):
         bad = int(np.argmax((c2 > 1 - margin) | (c2 < -1 + margin)))
         raise ValueError(f"{name} leaves the reachable workspace: tip {p[bad].round(3).tolist()} m needs a wrist "
                          f"distance {math.sqrt(r2[bad]):.3f} m outside [{abs(l1 - l2):.3f}, {l1 + l2:.3f}] m")
-    q2 = elbow * np.arccos(np.clip(c2, -1, 1))
-    q1 = np.arctan2(w[:, 1], w[:, 0]) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
-    q3 = phi - q1 - q2
-    q = np.stack([q1, q2, q3], axis=1)
-    return np.unwrap(q, axis=0)
+    return np.unwrap(_kin.planar3_ik(p, phi, lengths, elbow), axis=0)
 
 
 def torque_limits(arm, efficiency: float = 0.95) -> np.ndarray:
