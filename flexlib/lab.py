@@ -501,3 +501,72 @@ def joint_armature(arm, drives: DriveSpec | None = None):
     d = lab_drives() if drives is None else drives
     n = int(arm.n_links)
     return np.asarray(d.rotor_inertia, float)[:n] * np.asarray(arm.gear_ratio, float)[:n] ** 2
+
+
+def joint_torque_limits(arm, drives: DriveSpec | None = None, *, rating: str = "peak"):
+    """Link-side torque limit of each joint drive, N m: the motor torque through the gearbox, capped by the gearbox.
+
+    ``rating="peak"``: ``min(η N τ_peak, τ_gearbox,max)`` (motor peak torque of Table 4.2, gear ratio N and the
+    gearbox maximum acceleration torque of Table 4.3), the short-time limit of a move and the current limit of the
+    cascade (Fig. D.3). ``rating="continuous"``: ``min(η N τ_rated, τ_gearbox,nominal)``, what the joint delivers
+    indefinitely. The gearbox efficiency η is assumed (:class:`DriveSpec`, 0.95). For the lab arm the gearbox
+    limit binds at every joint in both ratings, so η does not change the numbers. The one place it is computed.
+
+    Parameters
+    ----------
+    arm : ArmParams
+        Gear ratios, motor rated/peak torques, gearbox nominal/maximum torques.
+    drives : DriveSpec, optional
+        Gearbox efficiency (default :func:`lab_drives`).
+    rating : {"peak", "continuous"}
+        Which motor and gearbox rating.
+
+    Returns
+    -------
+    numpy.ndarray (n,)
+        N m at the joint.
+
+    Examples
+    --------
+    >>> joint_torque_limits(three_link_arm()).tolist()
+    [1400.0, 380.0, 55.0]
+    >>> joint_torque_limits(three_link_arm(), rating="continuous").round(1).tolist()
+    [933.0, 304.0, 40.0]
+    """
+    d = lab_drives() if drives is None else drives
+    n = int(arm.n_links)
+    if rating == "peak":
+        motor, gearbox = arm.motor_peak_torque, arm.gearbox_max_torque
+    elif rating == "continuous":
+        motor, gearbox = arm.motor_rated_torque, arm.gearbox_nominal_torque
+    else:
+        raise ValueError(f"rating must be 'peak' or 'continuous', got {rating!r}")
+    N = np.asarray(arm.gear_ratio, float)[:n]
+    return np.minimum(float(d.gearbox_efficiency) * N * np.asarray(motor, float)[:n], np.asarray(gearbox, float)[:n])
+
+
+def joint_speed_limits(arm, drives: DriveSpec | None = None):
+    """Link-side speed limit of each joint, rad/s: the motor's rated speed (Table 4.2) through the gear (Table 4.3).
+
+    ``ω_max = 2π/60 · n_rated / N``. The one place it is computed.
+
+    Parameters
+    ----------
+    arm : ArmParams
+        Rated motor speeds (rpm) and gear ratios.
+    drives : DriveSpec, optional
+        Accepted for symmetry with :func:`joint_torque_limits`; the rated speeds are the arm's (Table 4.2), so
+        the drive assumptions do not enter.
+
+    Returns
+    -------
+    numpy.ndarray (n,)
+        rad/s.
+
+    Examples
+    --------
+    >>> joint_speed_limits(three_link_arm()).round(3).tolist()
+    [2.403, 4.189, 8.976]
+    """
+    n = int(arm.n_links)
+    return np.asarray(arm.motor_rated_speed_rpm, float)[:n] * 2 * np.pi / 60 / np.asarray(arm.gear_ratio, float)[:n]

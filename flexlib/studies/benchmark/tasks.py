@@ -14,11 +14,13 @@ simulation.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from flexlib import lab
 from flexlib.models import kinematics as _kin
 
 __all__ = ["Task", "Reference", "TASKS", "CONFIGS", "CIRCLE_CENTER_M", "CIRCLE_RADIUS_M", "CIRCLE_SPEED_M_S",
@@ -165,28 +167,25 @@ def ik_fixed_orientation(p, phi, lengths, elbow: float, *, name: str = "task") -
 
 
 def torque_limits(arm, efficiency: float = 0.95) -> np.ndarray:
-    """Joint torque limits: ``min(η N τ_peak, τ_gearbox,max)`` per joint (Tables 4.2, 4.3; η assumed 0.95).
+    """Joint torque limits ``min(η N τ_peak, τ_gearbox,max)`` (Tables 4.2, 4.3), :func:`flexlib.lab.joint_torque_limits`.
 
     Parameters
     ----------
     arm : ArmParams
         Lab arm (gear ratios, motor peak torques, gearbox maximum torques).
     efficiency : float
-        Gearbox efficiency η (assumption of :func:`flexlib.lab.lab_drives`).
+        Gearbox efficiency η (the assumption of :func:`flexlib.lab.lab_drives`, 0.95).
 
     Returns
     -------
     ndarray (n,)
         N m at the joint.
     """
-    n = arm.n_links
-    N = np.asarray(arm.gear_ratio, float)[:n]
-    return np.minimum(efficiency * N * np.asarray(arm.motor_peak_torque, float)[:n],
-                      np.asarray(arm.gearbox_max_torque, float)[:n])
+    return lab.joint_torque_limits(arm, dataclasses.replace(lab.lab_drives(), gearbox_efficiency=efficiency))
 
 
 def speed_limits(arm) -> np.ndarray:
-    """Joint speed limits from the motors' rated speeds through the gears (Tables 4.2, 4.3), rad/s.
+    """Joint speed limits, the rated motor speeds through the gears (Tables 4.2, 4.3): :func:`flexlib.lab.joint_speed_limits`.
 
     Parameters
     ----------
@@ -198,8 +197,7 @@ def speed_limits(arm) -> np.ndarray:
     ndarray (n,)
         rad/s.
     """
-    n = arm.n_links
-    return np.asarray(arm.motor_rated_speed_rpm, float)[:n] * 2 * np.pi / 60 / np.asarray(arm.gear_ratio, float)[:n]
+    return lab.joint_speed_limits(arm)
 
 
 def _derivatives(q: np.ndarray, Ts: float):
