@@ -2,7 +2,9 @@
 
 - :mod:`~flexlib.control.cascade` — Paper D's per-joint cascade (Fig. D.3) with static deflection compensation;
 - :mod:`~flexlib.control.trajectory` — the quintic joint trajectory of Eq. (D.3);
-- :mod:`~flexlib.control.redundancy` — Paper E's redundancy resolution and closed-loop inverse kinematics;
+- :mod:`~flexlib.control.redundancy` — Paper E's redundancy resolution and closed-loop inverse kinematics
+  (the pseudoinverse family in :mod:`~flexlib.control.pseudoinverse`, Figs. E.3-E.5 in
+  :mod:`~flexlib.control.redundancy_plots`);
 - :mod:`~flexlib.control.controllers` — the controllers of the benchmark (PD ... composite);
 - :mod:`~flexlib.control.loop` — the sampled-data closed loop on the assumed-modes plant.
 
