@@ -157,10 +157,13 @@ def evaluate(coefficients, t_f, t):
     inside = ((t >= 0) & (t <= T))[:, None]
     s = np.clip(t, 0.0, T)[:, None]
     k = np.arange(6)
-    powers = np.empty((t.size, 6))
-    powers[inside[:, 0]] = s[inside[:, 0]] ** k              # the held ends share one row of powers each
-    powers[t > T] = np.float64(T) ** k
-    powers[t < 0] = np.float64(0.0) ** k
+    if inside.all():
+        powers = s ** k
+    else:                                                   # the held ends share one row of powers each
+        powers = np.empty((t.size, 6))
+        powers[inside[:, 0]] = s[inside[:, 0]] ** k
+        powers[t > T] = np.float64(T) ** k
+        powers[t < 0] = np.float64(0.0) ** k
     q = powers @ c
     qd = (powers[:, :5] * np.arange(1, 6)) @ c[1:]
     qdd = (powers[:, :4] * np.array([2.0, 6.0, 12.0, 20.0])) @ c[2:]
