@@ -381,7 +381,7 @@ def clik(q0, desired, t_end: float, *, lengths, settings: CLIKSettings, rigid: R
         raise ValueError("rigid.lengths must equal lengths")
     n_out = int(round(t_end / dt_out))
     t_out = np.arange(n_out + 1) * dt_out
-    Xo, _, _ = _desired(desired, t_out)
+    Xo, XDo, XDDo = _desired(desired, t_out)
     check_reachable(Xo, L)
     Kp, Kv = settings.gains()
     info = {"dt": dt}
@@ -412,8 +412,7 @@ def clik(q0, desired, t_end: float, *, lengths, settings: CLIKSettings, rigid: R
                      float(settings.beta), Kp, Kv, float(settings.damping) ** 2, float(settings.w0),
                      float(settings.lambda_max))
 
-            def rhs(t, y):
-                x, xd, xdd = (a[0] for a in _desired(desired, np.array([t])))
+            def rhs_at(t, y, x, xd, xdd):
                 out = np.empty(2 * n)
                 if _clik_rhs_k(np.ascontiguousarray(y), x, xd, xdd, *kargs, out) != 0:
                     raise SingularJacobianError(f"the Jacobian is singular at t = {t:.4g} s and damping is 0: "
@@ -423,16 +422,18 @@ def clik(q0, desired, t_end: float, *, lengths, settings: CLIKSettings, rigid: R
             kw = (PROJECTORS.index(settings.projector), float(settings.beta), Kp, Kv, float(settings.damping) ** 2,
                   float(settings.w0), float(settings.lambda_max))
 
-            def rhs(t, y):
-                x, xd, xdd = (a[0] for a in _desired(desired, np.array([t])))
+            def rhs_at(t, y, x, xd, xdd, Wz=None):
                 q, qd = np.ascontiguousarray(y[:n]), np.ascontiguousarray(y[n:])
-                W, z = flex(q, qd)
+                W, z = flex(q, qd) if Wz is None else Wz
                 acc = np.empty(n)
                 if _weighted_acc_k(q, qd, x, xd, xdd, L, np.ascontiguousarray(W, dtype=float),
                                    np.ascontiguousarray(z, dtype=float), *kw, acc) != 0:
                     raise SingularJacobianError(f"the Jacobian is singular at t = {t:.4g} s and damping is 0: "
                                                 "give damping > 0 or w0/lambda_max (Eq. (E.22))")
                 return np.concatenate([y[n:], acc])
+
+        def rhs(t, y):
+            return rhs_at(t, y, *(a[0] for a in _desired(desired, np.array([t]))))
 
         y0 = np.concatenate([q0, qd0])
         if integrator == "euler":
@@ -453,7 +454,14 @@ def clik(q0, desired, t_end: float, *, lengths, settings: CLIKSettings, rigid: R
             Y = sol.y.T
             info.update(nfev=sol.nfev, rtol=rtol, atol=atol)
         Q, QD = np.ascontiguousarray(Y[:, :n]), np.ascontiguousarray(Y[:, n:])
-        QDD = np.array([rhs(t, y)[n:] for t, y in zip(t_out, Y)])
+        # q̈ at the outputs from the desired motion evaluated on the whole output grid at once (equal to the
+        # one-time evaluations of the integration to rounding, ~1e-15 relative)
+        # (and the flexible-aware W, z at all outputs at once when ``flex`` offers it, FlexAware.batch)
+        if settings.method == "LMEE" and callable(getattr(flex, "batch", None)):
+            Wb, zb = flex.batch(Q, QD)
+            QDD = np.array([rhs_at(*a, Wz=(W, z))[n:] for *a, W, z in zip(t_out, Y, Xo, XDo, XDDo, Wb, zb)])
+        else:
+            QDD = np.array([rhs_at(*a)[n:] for a in zip(t_out, Y, Xo, XDo, XDDo)])
     else:
         raise ValueError(f"integrator must be 'euler' or 'DOP853', got {integrator!r}")
     if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(QD)) and np.all(np.isfinite(QDD))):
@@ -605,17 +613,49 @@ class FlexAware:
         z : ndarray (n,)
         """
         n = self._n
-        self._q[:n], self._qd[:n] = q, qd
-        if self._mcg is not None:
-            self._mcg(self._q, self._qd, self.model.params, self._M, self._c, self._g)
-            M, c = self._M, self._c
-        else:
-            M, c, _ = self.model.mcg(self._q, self._qd)
+        M, c = self._mc(q, qd)
         Mrr, Mrf, cf = M[:n, :n], M[:n, n:], c[n:]
         B = Mrf * self._Kinv
         Wf = B @ Mrf.T
         W = Wf + self.gamma * np.trace(Wf) / np.trace(Mrr) * Mrr
         return W, -np.linalg.solve(W, B @ cf)
+
+    def _mc(self, q, qd):
+        n = self._n
+        self._q[:n], self._qd[:n] = q, qd
+        if self._mcg is not None:
+            self._mcg(self._q, self._qd, self.model.params, self._M, self._c, self._g)
+            return self._M, self._c
+        M, c, _ = self.model.mcg(self._q, self._qd)
+        return M, c
+
+    def batch(self, Q, QD):
+        """W and z at many joint states at once (the CLIK's accelerations at its output times).
+
+        Beyond the thesis. Equal to :meth:`__call__` per state up to rounding (stacked matrix products and solves,
+        ~1e-15 relative).
+
+        Parameters
+        ----------
+        Q, QD : array_like (K, n)
+            Joint angles (rad) and rates (rad/s).
+
+        Returns
+        -------
+        W : ndarray (K, n, n)
+        z : ndarray (K, n)
+        """
+        n, N = self._n, self._N
+        Q, QD = np.asarray(Q, dtype=float), np.asarray(QD, dtype=float)
+        M, c = np.empty((len(Q), N, N)), np.empty((len(Q), N))
+        for k in range(len(Q)):
+            M[k], c[k] = self._mc(Q[k], QD[k])
+        Mrr, Mrf, cf = M[:, :n, :n], M[:, :n, n:], c[:, n:]
+        B = Mrf * self._Kinv
+        Wf = B @ np.swapaxes(Mrf, -1, -2)
+        scale = self.gamma * np.trace(Wf, axis1=-2, axis2=-1) / np.trace(Mrr, axis1=-2, axis2=-1)
+        W = Wf + scale[:, None, None] * Mrr
+        return W, -np.linalg.solve(W, (B @ cf[..., None]))[..., 0]
 
 
 # ------------------------------------------------------------------------------------------ re-exports
@@ -624,7 +664,7 @@ class FlexAware:
 _REEXPORTS = {"flexlib.studies.redundancy_study": ("joint_limits", "flexible_response", "vibration_metrics",
                                                     "weak_vibration_frequency", "study_configs", "robustness_cases",
                                                     "simulate_case", "run_case", "robustness_case",
-                                                    "robustness_study", "robustness_summary",
+                                                    "robustness_group", "robustness_study", "robustness_summary",
                                                     "variance_decomposition", "_MODEL_CACHE", "_CLIK_CACHE",
                                                     "_model_for", "_clik_for"),
               "flexlib.control.redundancy_plots": ("plot_cartesian", "plot_joints", "plot_deflections")}

@@ -16,7 +16,7 @@ from flexlib.control.redundancy import (PROJECTORS, THESIS_T_END, THESIS_T_MOVE,
                                         self_motion, self_motion_range)
 
 __all__ = ["joint_limits", "flexible_response", "vibration_metrics", "weak_vibration_frequency", "study_configs",
-           "robustness_cases", "simulate_case", "run_case", "robustness_case", "robustness_study",
+           "robustness_cases", "simulate_case", "run_case", "robustness_case", "robustness_group", "robustness_study",
            "robustness_summary", "variance_decomposition"]
 
 
@@ -211,6 +211,7 @@ def robustness_cases(configs, methods=("LMJA", "LMKE", "GMKE"), projectors=PROJE
 
 _MODEL_CACHE: dict = {}
 _CLIK_CACHE: dict = {}
+_FREQ_CACHE: dict = {}
 
 
 def _model_for(q0, gravity, n_modes=2, payload_kg=2.0):
@@ -298,7 +299,12 @@ def run_case(case: dict) -> dict:
     labels = {k: case[k] for k in ("config", "method", "projector", "gravity")}
     labels.update(elbow=case.get("elbow", 0), phi_deg=float(np.degrees(case.get("phi", np.nan))))
     labels.update({f"q{i + 1}_start": float(v) for i, v in enumerate(case["q0"])})
-    return {**labels, **met, "f_low_final_hz": weak_vibration_frequency(model.arm, res.q[-1])}
+    key = (model.arm, tuple(res.q[-1].tolist()))         # gravity on and off share the CLIK, so the final q
+    if key not in _FREQ_CACHE:
+        if len(_FREQ_CACHE) > 16:
+            _FREQ_CACHE.clear()
+        _FREQ_CACHE[key] = weak_vibration_frequency(model.arm, res.q[-1])
+    return {**labels, **met, "f_low_final_hz": _FREQ_CACHE[key]}
 
 
 def robustness_case(**case) -> dict:
@@ -316,6 +322,30 @@ def robustness_case(**case) -> dict:
     """
     out = run_case(case)
     return {k: v for k, v in out.items() if k not in case}
+
+
+def robustness_group(*, config: str, cases: list) -> dict:
+    """The cases of one start configuration in one sweep task, so that they share its models and CLIK runs.
+
+    Beyond the thesis. A configuration's cases need two models (gravity on and off) and one CLIK per method and
+    projector reading (the CLIK does not depend on gravity); run in one process they are built once
+    (:func:`simulate_case`'s caches) instead of once per worker that draws one of the cases.
+
+    Parameters
+    ----------
+    config : str
+        The configuration label (the sweep's cache key; every case carries it too).
+    cases : list of dict
+        The configuration's cases (:func:`robustness_cases`).
+
+    Returns
+    -------
+    dict
+        ``rows``: the :func:`robustness_case` results, in the order of ``cases``.
+    """
+    if any(c["config"] != config for c in cases):
+        raise ValueError(f"every case of the group must have config {config!r}")
+    return {"rows": [robustness_case(**c) for c in cases]}
 
 
 def robustness_study(cases, *, scheduler=None, **kwargs):
@@ -354,16 +384,20 @@ def robustness_study(cases, *, scheduler=None, **kwargs):
         from flexlib.workbook import sweep
 
         kwargs.setdefault("progress", False)
+        groups: dict = {}
+        for c in todo:                       # one task per configuration (robustness_group)
+            groups.setdefault(c["config"], []).append(c)
+        tasks = [{"config": k, "cases": v} for k, v in groups.items()]
         try:
-            done = sweep.run_sweep(robustness_case, todo, scheduler=scheduler, name="E_robustness", **kwargs)
+            done = sweep.run_sweep(robustness_group, tasks, scheduler=scheduler, name="E_robustness", **kwargs)
         except RuntimeError as exc:          # a local cluster that cannot start (e.g. an overloaded machine)
             if scheduler is not None:
                 raise
             print(f"robustness_study: local Dask cluster failed ({exc}); running in-process instead")
-            done = sweep.run_sweep(robustness_case, todo, scheduler="synchronous", name="E_robustness", **kwargs)
+            done = sweep.run_sweep(robustness_group, tasks, scheduler="synchronous", name="E_robustness", **kwargs)
         if not done["ok"].all():
             raise RuntimeError("robustness cases failed: " + "; ".join(done.loc[~done["ok"], "error"].astype(str)))
-        done = done.drop(columns=["ok", "error"])
+        done = pd.DataFrame([{**c, **r} for g in done.to_dict("records") for c, r in zip(g["cases"], g["rows"])])
     else:
         done = pd.DataFrame([run_case(c) for c in todo])
     by_key = {(r["config"], r["method"], r["projector"], bool(r["gravity"])): r for r in done.to_dict("records")}
