@@ -1,8 +1,8 @@
 """Speed of the Paper E pipeline: one CLIK solution (Fig. E.1, forward Euler at 1e-4 s, compiled) plus the 2 s
 flexible response (E.8), and the robustness study over the self-motion manifold.
 
-Targets (issue 9): one CLIK + 2 s flexible response <= 0.2 s wall; the full robustness study <= 60 s on two
-cores. Baselines measured in the same run: the same CLIK with the plain-numpy case equations
+Targets (issue 17): one CLIK + 2 s flexible response <= 20 ms for LMJA and GMKE; the full robustness study over
+16 configurations <= 10 s on two cores (issue 9 had 0.2 s and 60 s). Baselines measured in the same run: the same CLIK with the plain-numpy case equations
 (``redundancy.case_acceleration``) in a Python Euler loop (timed on 0.1 s and scaled). Nothing here asserts a time.
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ def main(full_study: bool = True) -> dict:
         out[method] = {"clik_s": t_clik, "flex_s": t_flex, "total_s": t_clik + t_flex, "plain_clik_s": t_plain}
         print(f"{method}: CLIK (Euler 1e-4 s, 2 s) {t_clik * 1e3:.1f} ms (plain numpy {t_plain:.2f} s, "
               f"x{t_plain / t_clik:.0f}); flexible response RK4 1 ms {t_flex * 1e3:.1f} ms; total "
-              f"{(t_clik + t_flex) * 1e3:.1f} ms (target <= 200 ms)")
+              f"{(t_clik + t_flex) * 1e3:.1f} ms (target <= 20 ms)")
     n_cfg = 16 if full_study else 4
     cases = R.robustness_cases(R.study_configs(n_cfg), methods=("LMJA", "LMKE", "GMKE", "LMEE"))
     t0 = time.perf_counter()
@@ -52,7 +52,7 @@ def main(full_study: bool = True) -> dict:
     wall = time.perf_counter() - t0
     out["study_s"] = wall
     print(f"robustness study, {n_cfg} configurations, {len(cases)} rows: {wall:.1f} s "
-          f"({'Dask local cluster' if full_study else 'serial'}; target for 16 configurations <= 60 s on 2 cores)")
+          f"({'Dask local cluster' if full_study else 'serial'}; target for 16 configurations <= 10 s on 2 cores)")
     return out
 
 
