@@ -70,3 +70,27 @@ def test_bad_input():
 
 def test_lab_arm_lengths_are_table_e1():
     assert tuple(fl.lab.three_link_arm().length) == (1.5, 1.5, 1.5)
+
+
+def test_planar3_ik_inverts_the_forward_kinematics_for_both_elbows():
+    rng = np.random.default_rng(3)
+    L = [1.5, 1.2, 0.9]
+    q = rng.uniform(-2.5, 2.5, size=(200, 3))
+    q[:, 1] = np.abs(q[:, 1]) + 0.05                       # elbow +1 family
+    for sign in (1, -1):
+        qs = q * [1, sign, 1]
+        p, phi = kin.rigid_forward(qs, L), qs.sum(axis=1)
+        back = kin.planar3_ik(p, phi, L, sign)
+        np.testing.assert_allclose(kin.rigid_forward(back, L), p, atol=1e-12)
+        np.testing.assert_allclose(np.angle(np.exp(1j * (back - qs))), 0.0, atol=1e-9)
+    _, _, r2, c2 = kin.planar3_wrist([[9.0, 0.0]], 0.0, L)    # out of reach: |cos q2| > 1, the IK clips
+    assert c2[0] > 1 and np.isclose(r2[0], (9.0 - 0.9) ** 2)
+
+
+def test_planar3_ik_bad_input():
+    with pytest.raises(ValueError, match="elbow"):
+        kin.planar3_ik([1.0, 1.0], 0.0, [1.0, 1.0, 1.0], 0)
+    with pytest.raises(ValueError, match="phi"):
+        kin.planar3_ik([1.0, 1.0], np.nan, [1.0, 1.0, 1.0], 1)
+    with pytest.raises(ValueError, match="lengths"):
+        kin.planar3_ik([1.0, 1.0], 0.0, [1.0, -1.0, 1.0], 1)

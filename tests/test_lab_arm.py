@@ -142,3 +142,17 @@ def test_payload_inertia_vanishes_with_payload():
     assert empty.payload_inertia == 0.0
     kept = dataclasses.replace(empty, payload_inertia=3.2e-4)
     assert abs(fl.modes.arm_modes(kept, [0, 0, 0], 2)[2].freq_hz[1] - 88.82) > 0.1
+
+
+def test_joint_limits_have_one_home():
+    arm = fl.lab.three_link_arm()
+    eta = fl.lab.lab_drives().gearbox_efficiency
+    peak = np.minimum(eta * np.array([61, 50, 35]) * [37.1, 35.0, 6.10], [1400, 380, 55])
+    cont = np.minimum(eta * np.array([61, 50, 35]) * [16.1, 7.50, 1.34], [1100, 304, 40])
+    np.testing.assert_array_equal(fl.lab.joint_torque_limits(arm), peak)
+    np.testing.assert_array_equal(fl.lab.joint_torque_limits(arm, rating="continuous"), cont)
+    np.testing.assert_allclose(fl.lab.joint_speed_limits(arm), np.array([1400, 2000, 3000]) * 2 * np.pi / 60 / [61, 50, 35])
+    np.testing.assert_array_equal(fl.benchmark.tasks.torque_limits(arm), fl.lab.joint_torque_limits(arm))
+    np.testing.assert_array_equal(fl.redundancy.joint_limits(arm)["speed"], fl.benchmark.tasks.speed_limits(arm))
+    with pytest.raises(ValueError, match="rating"):
+        fl.lab.joint_torque_limits(arm, rating="rms")

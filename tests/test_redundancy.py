@@ -239,3 +239,21 @@ def test_joint_limits_tables_4_2_4_3(arm):
     lim = R.joint_limits(arm)
     np.testing.assert_allclose(lim["torque"], [min(61 * 37.1, 1400), min(50 * 35.0, 380), min(35 * 6.10, 55)])
     np.testing.assert_allclose(lim["speed"], np.array([1400, 2000, 3000]) * 2 * np.pi / 60 / [61, 50, 35])
+
+
+def test_flexaware_batch_equals_the_one_state_call(arm):
+    model = fl.amm.AssumedModesModel(arm, n_modes=2, q_r0=R.self_motion(X0, L3, 0.3, -1))
+    fa = R.FlexAware(model)
+    rng = np.random.default_rng(5)
+    Q, QD = rng.uniform(-2, 2, size=(20, 3)), rng.normal(size=(20, 3))
+    W, z = fa.batch(Q, QD)
+    for k in range(20):
+        Wk, zk = fa(Q[k], QD[k])
+        np.testing.assert_allclose(W[k], Wk, rtol=1e-13, atol=0)
+        np.testing.assert_allclose(z[k], zk, rtol=1e-12, atol=1e-14 * np.abs(zk).max())
+
+
+def test_robustness_group_refuses_other_configurations():
+    cases = R.robustness_cases(R.study_configs(2), methods=("LMJA",))
+    with pytest.raises(ValueError, match="config"):
+        R.robustness_group(config=cases[0]["config"], cases=cases)
