@@ -97,9 +97,9 @@ def _drive_data(arm, drives):
     R = np.asarray(d.resistance_ohm, float)[:n]
     L = np.asarray(d.inductance_h, float)[:n]
     eta = float(d.gearbox_efficiency)
-    # current limit: motor peak torque (Table 4.2) and gearbox max acceleration torque (Table 4.3)
-    i_max = np.minimum(np.asarray(arm.motor_peak_torque, float)[:n] / Kt,
-                       np.asarray(arm.gearbox_max_torque, float)[:n] / (eta * N * Kt))
+    # current limit: the joint torque limit (motor peak torque of Table 4.2 through the gearbox, capped by its max
+    # acceleration torque of Table 4.3; lab.joint_torque_limits, the one home) over the torque per ampere
+    i_max = lab.joint_torque_limits(arm, d) / (eta * N * Kt)
     return d, N, Kt, Jm, R, L, eta, i_max
 
 

@@ -38,6 +38,7 @@ import numpy as np
 
 from .. import lab
 from flexlib.control import trajectory
+from flexlib.models import kinematics
 from flexlib.control.cascade import CascadeController, DeflectionCompensator, design_cascade, encoder_quantise
 from flexlib.control.loop import closed_loop
 from flexlib.models.amm import AssumedModesModel
@@ -341,12 +342,11 @@ def reflector_rigid(lengths, q):
     -------
     (x, y) : ndarrays (K,), m
     """
-    q = np.atleast_2d(q)
-    a = np.cumsum(q, axis=1)
-    p = np.sum(np.asarray(lengths)[None, :] * np.exp(1j * a), axis=1)
-    off = np.asarray(lab.REFLECTOR_OFFSET_M)
-    p = p + np.exp(1j * a[:, -1]) * (off[0] + 1j * off[1])
-    return p.real, p.imag
+    q = np.atleast_2d(np.asarray(q, float))
+    tip = kinematics.rigid_forward(q, lengths)                  # Eq. (E.1): the one rigid forward kinematics
+    th = np.sum(q, axis=1)                                      # absolute angle of the last link
+    ox, oy = lab.REFLECTOR_OFFSET_M[:2]                       # in-plane components (Sec. D.4)
+    return tip[:, 0] + np.cos(th) * ox - np.sin(th) * oy, tip[:, 1] + np.sin(th) * ox + np.cos(th) * oy
 
 
 def _truth_slopes(model, sens, q):
