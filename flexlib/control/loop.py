@@ -13,7 +13,8 @@ A *compiled* sensor or controller carries a :class:`Step`: a numba function ``fn
 with its parameter tuple and state array. When both are compiled the whole loop runs in one compiled call (no
 Python per sample); a plain Python controller ``controller(t, m) -> tau`` still plugs in for exploration and runs
 the same steps with Python in between. The default sub-stepping keeps the stiffest clamped mode at ω h ≤ 2
-(:func:`stable_substeps`; RK4 is stable for |λ h| < 2.8 on the imaginary axis). Beyond the thesis (the thesis
+(:func:`stable_substeps`, on the coupled arm's eigenfrequencies; RK4 is stable for |λ h| < 2.8 on the
+imaginary axis). Beyond the thesis (the thesis
 simulates open loop only and calls its model too slow for control).
 """
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+import scipy.linalg
 
 from flexlib.checks import count, positive
 from flexlib.models import simulate as _sim
@@ -245,17 +247,25 @@ class CompiledController:
 
 
 # ------------------------------------------------------------------------------------------------- the loop
-def stable_substeps(model, Ts: float, omega_h: float = 2.0) -> int:
-    """RK4 steps per sample so that the model's stiffest clamped mode keeps ``ω h ≤ omega_h`` (Beyond the thesis).
+def stable_substeps(model, Ts: float, omega_h: float = 2.0, q=None) -> int:
+    """RK4 steps per sample so that the stiffest mode of the *coupled* arm keeps ``ω h ≤ omega_h`` (Beyond the thesis).
+
+    ω is the largest eigenfrequency of the undamped linearisation ``K v = ω² M(q) v`` (M with the armature) at the
+    configuration q (default: the model's mode-freezing configuration ``q_r0`` at its static deflection). The
+    clamped modes of the single links are not the bound: coupled through the joints the highest mode of three
+    modes per link sits near 500-590 Hz against 195 Hz for the stiffest clamped link mode, and at 1 ms
+    (ω h ≈ 3.3 > 2.8) RK4 would diverge. ``omega_h = 2`` leaves 40 % margin for the configuration dependence.
 
     Parameters
     ----------
     model : AssumedModesModel
-        Plant (its modes' eigenfrequencies ω, rad/s).
+        Plant.
     Ts : float
         Sample period, s.
     omega_h : float
         Bound on ω h (RK4 is stable below 2.8 on the imaginary axis).
+    q : array_like (n,) or (N,), optional
+        Joint angles (the static deflection is added) or full coordinates where M is evaluated.
 
     Returns
     -------
@@ -263,7 +273,10 @@ def stable_substeps(model, Ts: float, omega_h: float = 2.0) -> int:
     """
     positive("Ts", Ts)
     positive("omega_h", omega_h)
-    w = max(float(np.max(np.asarray(md.omega, float)[:model.n_modes])) for md in model.modes)
+    n, N = model.n_links, model.N
+    qr = np.asarray(model.q_r0 if q is None else q, float)
+    qq = qr if qr.shape == (N,) else np.r_[qr[:n], model.static_equilibrium(qr[:n])]
+    w = math.sqrt(max(float(scipy.linalg.eigh(model.stiffness, model.mass_matrix(qq), eigvals_only=True)[-1]), 0.0))
     return max(1, int(math.ceil(w * Ts / omega_h)))
 
 

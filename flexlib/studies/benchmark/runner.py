@@ -152,9 +152,9 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     feas = _feasibility(design, arm_true, limits)
     ctrl.reset()
     out = {"ref": ref, "truth_model": truth_model, "limits": limits, "feasibility": feas, "controller": ctrl}
-    # the truth's stiffest mode keeps omega h <= 2 (2 modes/link: one step at 1 ms; 3 modes/link: the 531 Hz mode
-    # needs two)
-    substeps = stable_substeps(truth_model, Ts) * substep_factor
+    # the coupled truth's stiffest mode keeps omega h <= 2 at the start (2 modes/link: ~195 Hz, one step at 1 ms;
+    # 3 modes/link: 480-590 Hz, two steps; the clamped link modes, 195 Hz at most, are not the bound)
+    substeps = stable_substeps(truth_model, Ts, q=q_start) * substep_factor
     out["substeps"] = substeps
     try:
         with np.errstate(all="ignore"):
