@@ -32,9 +32,13 @@ verify: $(STAMP)
 	@[ -f build/figures.stamp ] || $(MAKE) figures
 	$(PY) tools/verify_figures.py
 
+# Tests run in TEST_WORKERS processes (pytest-xdist), a file per process at a time (--dist loadfile keeps a
+# notebook's cells in order in one kernel); the notebooks are named first so the longest files start first. On a
+# fresh clone most of the time is numba compiling the model kernels, which the two processes then share.
+TEST_WORKERS ?= 2
 test: $(STAMP)
 	FLEXLIB_FAST=1 FLEXLIB_FIGURES_DIR=$(CURDIR)/build/test-figures MPLBACKEND=Agg \
-	  $(PY) -m pytest -q -ra tests flexlib --nbval-lax $(NOTEBOOKS)
+	  $(PY) -m pytest -q -ra -n $(TEST_WORKERS) --dist loadfile --nbval-lax $(NOTEBOOKS) tests flexlib
 
 unit: $(STAMP)
 	FLEXLIB_FAST=1 FLEXLIB_FIGURES_DIR=$(CURDIR)/build/test-figures MPLBACKEND=Agg $(PY) -m pytest -q tests flexlib
