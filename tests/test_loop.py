@@ -77,3 +77,13 @@ def test_substeps_bound_the_coupled_arms_stiffest_mode():
     assert np.all(np.isfinite(ok.y))
     with pytest.raises(FloatingPointError, match="diverged"):
         loop.closed_loop(m, zero, 0.2, y0, substeps=1)
+
+
+def test_a_sensor_that_does_not_measure_what_the_controller_reads_is_refused(case):
+    """LQR reads q, q̇ and the link-end inclinations at fixed places of the row; the default full-state sensor would
+    feed it modal coordinates as rates: refused with the layouts named, never run."""
+    sim = B.simulate_case("lqr", "joint_large", 1.0, "D_start")
+    m, ctrl = sim["truth_model"], sim["controller"]
+    y0 = np.r_[sim["run"].q[0], sim["run"].qd[0]]
+    with pytest.raises(ValueError, match=r"reads 'q' at index 0.*StateSensor"):
+        loop.closed_loop(m, ctrl, 0.01, y0)

@@ -492,7 +492,13 @@ class CascadeController(CompiledController):
             self.L, res, Qd, QDd, cpar, induced, scal))
         i0 = self.tau_hold / gain_t
         state0 = np.concatenate([self.tau_hold, i0, self.R * i0, i0, np.zeros(2 * n + 2), np.zeros(7 * n)])
-        self._set_step(_cascade_step, params, state0, n, 2 * n)
+        off = int(cpar[5]) if cpar[5] > 0 else 2 * n
+        inputs = {"q": 0, "qd": n}
+        if comp is not None and comp.mode == COMP_INCLINATION:
+            inputs["incl"] = off
+        elif comp is not None:
+            inputs.update(imu_accel=off, imu_gyro=off + 3 * n)
+        self._set_step(_cascade_step, params, state0, n, 2 * n, inputs=inputs)
         self._meas_kind = 0 if comp is None else comp.mode
 
     def log_names(self) -> list:

@@ -413,7 +413,8 @@ class LQRObserver(_Base):
         obs, x0 = _observer_params(design)
         c = np.ascontiguousarray
         self._set_step(_ck.lqr_step, obs[:6] + (c(self.K), c(self.x_ref), c(self.u_ff),
-                                                 c(design.limits, dtype=float)) + obs[6:], x0, n)
+                                                 c(design.limits, dtype=float)) + obs[6:], x0, n,
+                       inputs={"q": 0, "qd": n, "incl": 2 * n})
 
 
 class Composite(_Base):
@@ -444,7 +445,7 @@ class Composite(_Base):
         self._set_step(_ck.model_steps(design.model.kernels)[1],
                        (_ct_params(design, self.kp, self.kd), obs, np.ascontiguousarray(self.Kf),
                         np.ascontiguousarray(f, dtype=np.int64), np.ascontiguousarray(design.limits, dtype=float)),
-                       x0, n)
+                       x0, n, inputs={"q": 0, "qd": n, "incl": 2 * n})
 
 
 #: name -> factory(design) -> controller with reset() and __call__(t, measurement) -> torque (n,).

@@ -97,6 +97,7 @@ class StateSensor:
 
     def __init__(self, model):
         self.step = Step(_state_sense, (np.zeros(1),), np.zeros(0), 2 * model.N, 0)
+        self.layout = (("y", 2 * model.N),)
 
     def reset(self) -> None:
         """Stateless. Beyond the thesis.
@@ -146,6 +147,7 @@ class JointSensor:
             np.asarray(encoder_resolution, float), (n,)).copy()
         self.n = n
         self.step = Step(_joint_sense, (C, res), np.zeros(0), 3 * n, 0)
+        self.layout = (("q", n), ("qd", n), ("incl", n))
 
     def reset(self) -> None:
         """Stateless. Beyond the thesis.
@@ -182,10 +184,12 @@ class CompiledController:
     Ts: float
     _state0: np.ndarray
 
-    def _set_step(self, fn, params: tuple, state0, n_out: int, n_log: int = 0) -> None:
+    def _set_step(self, fn, params: tuple, state0, n_out: int, n_log: int = 0, inputs=None) -> None:
         self._state0 = np.array(state0, dtype=float)
         self.step = Step(fn, tuple(params), self._state0.copy(), int(n_out), int(n_log))
         self.last: dict = {}
+        #: where the step reads its inputs in the measurement row: name -> offset (checked against the sensor)
+        self.inputs = {"q": 0, "qd": int(n_out)} if inputs is None else dict(inputs)
 
     def reset(self) -> None:
         """Restore the initial controller state (in place, the compiled loop shares the array). Beyond the thesis.
@@ -342,6 +346,23 @@ def _runner(sig):
         return numba.njit(sig, cache=True)(_loop_body)
 
 
+def _check_layout(sensor, controller, cname: str) -> None:
+    """The controller's inputs sit where the sensor writes them (else a clear error, never silent nonsense)."""
+    layout = getattr(sensor, "layout", None)
+    inputs = getattr(controller, "inputs", None)
+    if layout is None or inputs is None:
+        return
+    offsets, off = {}, 0
+    for name, size in layout:
+        offsets[name] = off
+        off += size
+    for name, want in inputs.items():
+        if offsets.get(name) != want:
+            raise ValueError(f"controller {cname} reads {name!r} at index {want} of the measurement row, but the sensor "
+                             f"{type(sensor).__name__} writes {[f'{nm} ({sz})' for nm, sz in layout]}: pass a sensor "
+                             "that measures what the controller reads")
+
+
 def _is_compiled(obj) -> bool:
     """A compiled step the loop can run on every sample (a controller may need tables it does not have)."""
     return isinstance(getattr(obj, "step", None), Step) and bool(getattr(obj, "compiled_ready", True))
@@ -439,6 +460,7 @@ def closed_loop(model, controller, t_end: float, y0, *, Ts: float = 1e-3, sensor
     t_start = time.perf_counter()
     if compiled:
         cs = controller.step
+        _check_layout(sensor, controller, cname)
         if cs.n_out != n:
             raise ValueError(f"controller {cname} outputs {cs.n_out} torques; the model has {n} joints")
         CLOG = np.zeros((K, cs.n_log))

@@ -217,6 +217,17 @@ class SensorSuite:
             self._step = Step(_suite_sense, params, np.zeros(N + n + 1), 8 * n + 2, N + 2 + 2 * n)
         return self._step
 
+    @property
+    def layout(self) -> tuple:
+        """Names and lengths of the measurement row's parts (checked by the loop against the controller). Beyond the thesis.
+
+        Returns
+        -------
+        tuple of (str, int)
+        """
+        n = self.model.n_links
+        return (("q", n), ("qd", n), ("imu_accel", 3 * n), ("imu_gyro", 3 * n), ("tracker", 2))
+
     def reset(self) -> None:
         """Forget the previous sample (rates by differences restart at zero). Beyond the thesis.
 

@@ -74,6 +74,7 @@ class BenchmarkSensors:
         ss = self.suite.step
         C = np.ascontiguousarray(inclination, dtype=float)
         self.step = Step(_bench_sense, (C, ss.params, np.zeros(ss.n_out), np.zeros(ss.n_log)), ss.state, 9 * n, 0)
+        self.layout = (("q", n), ("qd", n), ("incl", n), ("imu_accel", 3 * n), ("imu_gyro", 3 * n))
 
     def reset(self) -> None:
         """Restart the rate differences of the IMU suite. Beyond the thesis.
