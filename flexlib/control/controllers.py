@@ -335,18 +335,33 @@ def _cascade(compensate: bool):
 
 
 # ------------------------------------------------------------------------------------------------ LQR family
-def _linear_design(design: Design):
-    """Discrete linearised model about the target, Kalman predictor gain, measurement matrix (cached)."""
-    if "lin" in design.cache:
-        return design.cache["lin"]
-    import control
+def linearise(model, q_r):
+    """Continuous linearisation of the design model about its static equilibrium at the joint angles ``q_r``.
 
-    m, n, N = design.model, design.n, design.model.N
-    q_t = design.ref.q_target
-    qf_eq = m.static_equilibrium(q_t)
-    q_eq = np.r_[q_t, qf_eq]
-    # the linearisation of flexlib.amm.analysis.linearize (A = [[0, I], [-M⁻¹(∂g/∂q + K), -M⁻¹D]]); M holds the
-    # design model's armature on its joint diagonal
+    The equilibrium is ``q_eq = (q_r, q_f*(q_r))`` with the static deflection of
+    :meth:`~flexlib.models.amm.AssumedModesModel.static_equilibrium`, held by the joint torques
+    ``τ_eq = g(q_eq) + K q_eq`` (rows of the joints). About it ``ẋ = A_c (x - x_eq) + B_c (τ - τ_eq)`` with
+    ``A_c = [[0, I], [-M⁻¹(∂g/∂q + K), -M⁻¹ D]]`` and ``B_c = [0; M⁻¹ S]`` (the linearisation of
+    ``flexlib.models.amm.analysis.linearize``; M holds the model's armature on its joint diagonal, ∂g/∂q by
+    central differences, step 1e-6). Beyond the thesis.
+
+    Parameters
+    ----------
+    model : AssumedModesModel
+        Design model.
+    q_r : array_like (n,)
+        Joint angles, rad.
+
+    Returns
+    -------
+    dict
+        ``Ac`` (2N, 2N), ``Bc`` (2N, n), ``q_eq`` (N,), ``qf_eq`` (N - n,), ``tau_eq`` (n,) N m.
+    """
+    m = model
+    n, N = m.n_links, m.N
+    q_r = np.asarray(q_r, dtype=float)
+    qf_eq = m.static_equilibrium(q_r)
+    q_eq = np.r_[q_r, qf_eq]
     M = m.mass_matrix(q_eq)
     dg = np.empty((N, N))
     for k in range(N):
@@ -357,20 +372,98 @@ def _linear_design(design: Design):
     Ac = np.block([[np.zeros((N, N)), np.eye(N)], [-Minv @ (dg + m.stiffness), -Minv @ m.damping]])
     Bc = np.vstack([np.zeros((N, n)), Minv[:, :n]])
     tau_eq = m.gravity(q_eq) + m.k_diag * q_eq
+    return {"Ac": Ac, "Bc": Bc, "q_eq": q_eq, "qf_eq": qf_eq, "tau_eq": tau_eq[:n]}
+
+
+def measurement_matrix(model) -> np.ndarray:
+    """``C`` of the benchmark's joint sensor row ``[q, q̇, θ]``: encoders, rates, link-end inclinations (linear).
+
+    Parameters
+    ----------
+    model : AssumedModesModel
+        Design model.
+
+    Returns
+    -------
+    ndarray (3n, 2N)
+        Beyond the thesis.
+    """
+    n, N = model.n_links, model.N
+    return np.vstack([np.hstack([np.eye(N)[:n], np.zeros((n, N))]),
+                      np.hstack([np.zeros((n, N)), np.eye(N)[:n]]),
+                      np.hstack([inclination_matrix(model), np.zeros((n, N))])])
+
+
+#: Kalman design of the benchmark's estimators: torque-disturbance standard deviation as a fraction of the joint
+#: limit, and the standard deviations of the encoder (rad), rate (rad/s) and inclination (rad) measurements
+KALMAN_TORQUE_FRACTION, KALMAN_SIGMAS = 0.01, (1e-5, 1e-3, 1e-3)
+
+
+def kalman_noise(limits):
+    """Process (torque) and measurement noise covariances ``(Q_N, R_N)`` of the benchmark's Kalman designs.
+
+    Parameters
+    ----------
+    limits : ndarray (n,)
+        Joint torque limits, N m.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``Q_N`` (n, n) N² m², ``R_N`` (3n, 3n). Beyond the thesis.
+    """
+    lim = np.asarray(limits, dtype=float)
+    n = lim.size
+    QN = np.diag((KALMAN_TORQUE_FRACTION * lim) ** 2)
+    RN = np.diag(np.repeat(np.asarray(KALMAN_SIGMAS) ** 2, n))
+    return QN, RN
+
+
+def _linear_design(design: Design):
+    """Discrete linearised model about the target, Kalman predictor gain, measurement matrix (cached)."""
+    if "lin" in design.cache:
+        return design.cache["lin"]
+    import control
+
+    m, n, N = design.model, design.n, design.model.N
+    lz = linearise(m, design.ref.q_target)
+    Ac, Bc, q_eq, qf_eq, tau_eq = lz["Ac"], lz["Bc"], lz["q_eq"], lz["qf_eq"], lz["tau_eq"]
     dsys = control.c2d(control.ss(Ac, Bc, np.eye(2 * N), 0), design.Ts, method="zoh")
     A, B = np.asarray(dsys.A), np.asarray(dsys.B)
     Cincl = inclination_matrix(m)
-    C = np.vstack([np.hstack([np.eye(N)[:n], np.zeros((n, N))]),
-                   np.hstack([np.zeros((n, N)), np.eye(N)[:n]]),
-                   np.hstack([Cincl, np.zeros((n, N))])])
-    lim = design.limits
-    QN = np.diag((0.01 * lim) ** 2)
-    RN = np.diag([1e-5**2] * n + [1e-3**2] * n + [1e-3**2] * n)
+    C = measurement_matrix(m)
+    QN, RN = kalman_noise(design.limits)
     L, _, _ = control.dlqe(A, B, C, QN, RN)
-    out = {"A": A, "B": B, "C": C, "L": np.asarray(L), "x_eq": np.r_[q_eq, np.zeros(N)], "tau_eq": tau_eq[:n],
+    out = {"A": A, "B": B, "C": C, "L": np.asarray(L), "x_eq": np.r_[q_eq, np.zeros(N)], "tau_eq": tau_eq,
            "qf_eq": qf_eq, "Cincl": Cincl}
     design.cache["lin"] = out
     return out
+
+
+#: Bryson scales of the model-based designs (LQR, MPC): joint error (rad), modal coordinate (m), joint rate
+#: (rad/s), modal rate (m/s); the torque scale is the joint limit
+BRYSON_SCALES = (0.01, 0.005, 0.1, 0.05)
+
+
+def bryson_weights(n: int, N: int, limits):
+    """Bryson state and input weights ``Q = diag(1/x_max²)``, ``R = diag(1/τ_max²)`` of the model-based designs.
+
+    Parameters
+    ----------
+    n, N : int
+        Joints and coordinates of the design model.
+    limits : ndarray (n,)
+        Joint torque limits, N m.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``Q`` (2N, 2N), ``R`` (n, n). Beyond the thesis.
+    """
+    sq, sf, sqd, sfd = BRYSON_SCALES
+    wq = np.r_[np.full(n, 1 / sq**2), np.full(N - n, 1 / sf**2)]
+    wv = np.r_[np.full(n, 1 / sqd**2), np.full(N - n, 1 / sfd**2)]
+    return np.diag(np.r_[wq, wv]), np.diag(1 / np.asarray(limits, dtype=float)**2)
 
 
 def _observer_params(design: Design) -> tuple:
@@ -400,9 +493,7 @@ class LQRObserver(_Base):
 
         self.lin = lin = _linear_design(design)
         n, N = design.n, design.model.N
-        wq = np.r_[np.full(n, 1 / 0.01**2), np.full(N - n, 1 / 0.005**2)]
-        wv = np.r_[np.full(n, 1 / 0.1**2), np.full(N - n, 1 / 0.05**2)]
-        K, _, _ = control.dlqr(lin["A"], lin["B"], np.diag(np.r_[wq, wv]), np.diag(1 / design.limits**2))
+        K, _, _ = control.dlqr(lin["A"], lin["B"], *bryson_weights(n, N, design.limits))
         self.K = np.asarray(K)
         ref = design.ref
         self.x_ref = np.zeros((ref.t.size, 2 * N))
@@ -448,6 +539,24 @@ class Composite(_Base):
                        x0, n, inputs={"q": 0, "qd": n, "incl": 2 * n})
 
 
+def make_mpc(design: Design):
+    """Gain-scheduled linear MPC solved by OSQP every sample (:class:`flexlib.control.mpc.MPC`, default settings).
+
+    Parameters
+    ----------
+    design : Design
+        Controller knowledge.
+
+    Returns
+    -------
+    flexlib.control.mpc.MPC
+        Beyond the thesis.
+    """
+    from flexlib.control.mpc import MPC
+
+    return MPC(design)
+
+
 #: name -> factory(design) -> controller with reset() and __call__(t, measurement) -> torque (n,).
 CONTROLLERS = {
     "pd": JointPD,
@@ -458,4 +567,5 @@ CONTROLLERS = {
     "ct": RigidComputedTorque,
     "lqr": LQRObserver,
     "composite": Composite,
+    "mpc": make_mpc,
 }

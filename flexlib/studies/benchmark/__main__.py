@@ -31,7 +31,7 @@ def main(argv=None) -> int:
     from flexlib.workbook.sweep import save_results
 
     from .report import FULL_GRID, ROBUST_GRID, TABLE_NAME, figures
-    from .runner import run_grid
+    from .runner import TIMING_COLUMNS, run_grid
 
     ap = argparse.ArgumentParser(prog="python -m flexlib.studies.benchmark", description=__doc__)
     ap.add_argument("--scheduler", default=None, help="Dask scheduler address (default: local cluster)")
@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     t_grid = time.perf_counter() - t0
     build = fl.config.repo_root() / "build" / "benchmark"
     save_results(df, build / "results.parquet")
-    fl.save_table(df.drop(columns=["wall_s"]), TABLE_NAME)
+    fl.save_table(df.drop(columns=list(TIMING_COLUMNS), errors="ignore"), TABLE_NAME)
     n_ok = int(df["ok"].sum())
     print(f"grid: {len(df)} cases ({n_ok} ok, {int(df['stable'].fillna(False).astype(bool).sum())} stable) in "
           f"{t_grid:.1f} s wall ({df.attrs.get('n_cached', 0)} from cache), "
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     if not args.no_robustness:
         rb = run_grid(**ROBUST_GRID, scheduler=args.scheduler, n_workers=args.workers, name="benchmark_robust")
         save_results(rb, build / "robustness.parquet")
-        fl.save_table(rb.drop(columns=["wall_s"]), "A.benchmark_robustness")
+        fl.save_table(rb.drop(columns=list(TIMING_COLUMNS), errors="ignore"), "A.benchmark_robustness")
     for name, fig in figures(df).items():
         fl.savefig(fig, name)
     print(f"benchmark written in {time.perf_counter() - t0:.1f} s")

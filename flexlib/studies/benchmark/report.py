@@ -13,7 +13,7 @@ from flexlib.checks import count
 from flexlib.config import fast_mode
 from flexlib.workbook.plotting import figure_path, use_style
 
-from .runner import run_grid, simulate_case
+from .runner import TIMING_COLUMNS, run_grid, simulate_case
 
 __all__ = ["FULL_GRID", "FAST_GRID", "ROBUST_GRID", "TABLE_NAME", "results_path", "notebook_grid", "figures",
            "best_and_worst", "summary", "unstable_cases"]
@@ -66,7 +66,7 @@ def notebook_grid(fast=None):
     if not fast and path.exists():
         return pd.read_csv(path)
     df = run_grid(**FAST_GRID, scheduler="synchronous", name="benchmark_fast", progress=False)
-    return df.drop(columns=["wall_s"], errors="ignore")
+    return df.drop(columns=list(TIMING_COLUMNS), errors="ignore")
 
 
 def summary(df):

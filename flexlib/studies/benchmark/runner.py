@@ -30,7 +30,11 @@ from flexlib.models.amm import AssumedModesModel
 from .sensors import BenchmarkSensors, case_seed
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
 
-__all__ = ["TRUTHS", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
+__all__ = ["TRUTHS", "TIMING_COLUMNS", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
+
+#: result columns that are wall-clock measurements: kept in the timing copy, dropped from the tracked tables
+#: (they would make ``make figures`` non-deterministic)
+TIMING_COLUMNS = ("wall_s", "solve_median_ms", "solve_p99_ms", "solve_max_ms")
 
 #: truth variant -> (EI factor, modes in the truth, payload the controller assumes or None for the true one)
 TRUTHS = {"nominal": (1.0, 2, None), "soft": (0.9, 3, 1.0), "stiff": (1.1, 3, 1.0)}
@@ -214,7 +218,10 @@ def run_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts
     -------
     dict
         The metrics of :mod:`flexlib.benchmark.metrics` (NaN when unstable), ``stable``, ``required_torque_ratio``,
-        ``required_speed_ratio``, ``feasible`` (can the motors/gearboxes follow the reference), ``wall_s``.
+        ``required_speed_ratio``, ``feasible`` (can the motors/gearboxes follow the reference), ``wall_s``, and
+        for a controller that optimises online (``solve_times_s``, e.g. ``"mpc"``) the median, 99th percentile and
+        maximum of its per-sample computation time ``solve_median_ms``, ``solve_p99_ms``, ``solve_max_ms`` (NaN
+        for the others, and for a run that diverged).
 
     Raises
     ------
@@ -234,6 +241,11 @@ def run_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts
         _ = N
     res["stable"] = bool(sim["stable"])
     res.update(sim["feasibility"])
+    st = np.asarray(getattr(sim["controller"], "solve_times_s", ()), dtype=float) * 1e3
+    ok = st.size > 0 and sim["run"] is not None
+    for key, fn in (("solve_median_ms", np.median), ("solve_p99_ms", lambda a: np.percentile(a, 99)),
+                    ("solve_max_ms", np.max)):
+        res[key] = float(fn(st)) if ok else float("nan")
     res["wall_s"] = time.perf_counter() - t0
     return res
 

@@ -1,0 +1,380 @@
+"""Gain-scheduled linear MPC of the flexible arm at the 1 kHz sample rate, solved by OSQP (Beyond the thesis).
+
+The thesis (Ch. 5, future work) and Paper A's review point at model-based control of multi-link flexible arms;
+Paper C judged its model too slow for it. This controller predicts with the assumed-modes design model of Paper C
+(Eq. (C.60), two modes per link, the drives' reflected rotor inertia on the joint diagonal) and solves one
+quadratic programme per 1 ms sample.
+
+**Reference.** The joint reference is shifted by the model's static deflection compensation
+(:func:`compensated_joints`: the deflected design arm puts its tip on the rigid reference's tip), the modal part
+is the quasi-static deflection there (rates zero), and the input reference ``u_ref`` is the rigid inverse dynamics
+``M_rr q̈ + c_r + g_r`` plus the deflection's gravity share ``τ_eq - g_r``.
+
+**Model.** At schedule points ``t_j = j Δ_s`` (``Δ_s`` = :attr:`MPCSettings.schedule_s`, and the end of the task)
+the design model is linearised about its static equilibrium ``(x_j, u_j)`` on the compensated reference
+(:func:`flexlib.control.controllers.linearise`: gravity, modal stiffness and armature included) and discretised
+with a zero-order hold at the sample period: ``x_{i+1} = x_j + A_j (x_i - x_j) + B_j (u_i - u_j)``; the point
+nearest in time is in force. The mode shapes are the design model's, frozen at the target (a stated deviation
+from a mode-table schedule: changing the modes would change what the modal coordinates mean between points).
+
+**Cost and constraints.** ``min Σ_{i=1..H-1} ‖x_i - r_i‖²_Q + ‖x_H - r_H‖²_P + Σ_{i=0..H-1} ‖u_i - u_ref,i‖²_R``
+subject to ``|u_i| ≤ τ_max`` (the drives' limits, Tables 4.2/4.3), with the Bryson weights of the LQR
+(:func:`flexlib.control.controllers.bryson_weights`) and ``P`` the DARE solution of ``(A_j, B_j, Q, R)``: without
+active limits, about the point, the first move is exactly the 1 kHz LQR's whatever the horizon (a test checks
+it); the horizon (:attr:`MPCSettings.horizon` samples) is what the torque limits see ahead. The state is
+condensed out: the QP in the scaled torques ``z = u / τ_max ∈ [-1, 1]^{nH}`` has the dense Hessian of its point
+(refreshed in the solver when the point changes) and a gradient linear in the estimate and the reference.
+
+**Estimate.** A scheduled steady-state Kalman filter on the sensor row ``[q, q̇, θ]`` (encoders, rates and the
+link-end inclinations of Paper D, Eq. (D.4); noise model :func:`flexlib.control.controllers.kalman_noise`):
+measurement update with the filter gain of the point, then the point's affine prediction with the applied torque.
+The estimate starts at rest on the start configuration (where the arm is), not on the compensated reference.
+
+**Solver and what is compiled.** OSQP (Stellato et al. 2020; C library, warm started from the previous solution,
+``eps_abs = eps_rel =`` :attr:`MPCSettings.eps` on the scaled torques); the estimate and the gradient are a few
+BLAS matrix-vector products. The controller runs in the Python path of :func:`flexlib.control.loop.closed_loop`
+(the plant's RK4 stays compiled). Every sample's wall time (estimate, gradient, solve) is kept in
+``solve_times_s``; :func:`flexlib.studies.benchmark.run_case` reports its median, 99th percentile and maximum.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from flexlib.checks import count, positive
+
+__all__ = ["MPCSettings", "MPC", "zoh", "condensed_qp", "compensated_joints"]
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """Horizon, schedule, compensation and solver settings of :class:`MPC` (Beyond the thesis).
+
+    Attributes
+    ----------
+    horizon : int
+        Prediction samples H (>= 1).
+    schedule_s : float
+        Spacing of the linearisation points along the reference, s (> 0).
+    eps : float
+        OSQP's absolute and relative tolerance on the scaled torques (> 0).
+    max_iter : int
+        OSQP iteration cap per sample (>= 1).
+    compensate : bool
+        Track the compensated joint angles (:func:`compensated_joints`) so that the deflected tip reaches the
+        rigid reference's tip, rather than the rigid reference's joint angles.
+    """
+
+    horizon: int = 20
+    schedule_s: float = 0.25
+    eps: float = 1e-4
+    max_iter: int = 400
+    compensate: bool = True
+
+    def __post_init__(self):
+        count("horizon", self.horizon)
+        positive("schedule_s", self.schedule_s)
+        positive("eps", self.eps)
+        count("max_iter", self.max_iter)
+
+
+def zoh(Ac: np.ndarray, Bc: np.ndarray, h: float):
+    """Zero-order-hold discretisation ``(e^{A h}, ∫_0^h e^{A s} ds B)`` by the augmented matrix exponential.
+
+    Parameters
+    ----------
+    Ac, Bc : ndarray
+        Continuous model (nx, nx), (nx, nu).
+    h : float
+        Hold period, s.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(A, B)``. Beyond the thesis.
+    """
+    nx, nu = Bc.shape
+    E = np.zeros((nx + nu, nx + nu))
+    E[:nx, :nx], E[:nx, nx:] = Ac * h, Bc * h
+    F = sla.expm(E)
+    return F[:nx, :nx], F[:nx, nx:]
+
+
+def condensed_qp(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P: np.ndarray, horizon: int,
+                 scale: np.ndarray):
+    """Condensed prediction matrices of the MPC cost in the scaled inputs ``z = u / scale``.
+
+    With deviations ``δx_{i+1} = A δx_i + B δu_i`` from an equilibrium, stacked ``δX = Φ δx_0 + Γ δU``
+    (δx_1..δx_H), ``U = S z`` (S = diag(scale) per sample), the cost ``(X - X_r)ᵀ Q̄ (X - X_r) + (U - U_r)ᵀ R̄
+    (U - U_r)`` (Q̄ = diag(Q, …, Q, P), R̄ = diag(R, …)) is ``zᵀ H z + 2 zᵀ g + const`` with
+    ``H = S (ΓᵀQ̄Γ + R̄) S`` and ``g = W (Φ δx_0 - Γ U_eq - (X_r - X_eq)) - S R̄ U_r``, ``W = S ΓᵀQ̄``.
+
+    Parameters
+    ----------
+    A, B : ndarray
+        One-sample model (nx, nx), (nx, n).
+    Q, R, P : ndarray
+        Stage state weight, input weight, terminal weight.
+    horizon : int
+        Samples H.
+    scale : ndarray (n,)
+        Input scale (the torque limits), N m.
+
+    Returns
+    -------
+    dict
+        ``H`` (nH, nH), ``W`` (nH, H nx), ``WPhi`` = WΦ (nH, nx), ``WG`` = WΓ (nH, nH), ``SR`` = SR̄ (nH, nH).
+        Beyond the thesis.
+    """
+    nx, n = B.shape
+    Hn = horizon
+    Phi = np.empty((Hn * nx, nx))
+    G = np.zeros((Hn * nx, Hn * nx))
+    Ak = np.eye(nx)
+    powers = []
+    for i in range(Hn):
+        powers.append(Ak)
+        Ak = A @ Ak
+        Phi[i * nx:(i + 1) * nx] = Ak
+    for i in range(Hn):                      # δx_{i+1} = A^{i+1} δx_0 + Σ_{l≤i} A^{i-l} B δu_l
+        for l in range(i + 1):
+            G[i * nx:(i + 1) * nx, l * nx:(l + 1) * nx] = powers[i - l]
+    Gamma = G @ sla.block_diag(*([B] * Hn))
+    Qbar = sla.block_diag(*([Q] * (Hn - 1) + [P]))
+    Rbar = sla.block_diag(*([R] * Hn))
+    S = np.diag(np.tile(np.asarray(scale, float), Hn))
+    W = S @ Gamma.T @ Qbar
+    Hm = S @ (Gamma.T @ Qbar @ Gamma + Rbar) @ S
+    return {"H": 0.5 * (Hm + Hm.T), "W": W, "WPhi": W @ Phi, "WG": W @ Gamma, "SR": S @ Rbar}
+
+
+def compensated_joints(model, q_r, *, iterations: int = 3) -> np.ndarray:
+    """Joint angles whose *static deflected* arm puts the tip where the rigid arm at ``q_r`` puts it.
+
+    Model-based static deflection compensation (the feed-forward counterpart of Paper D's measured compensation,
+    Eq. (D.4)): Newton iterations on the tip position and the last link's end inclination,
+    ``p(q) = (r_tip(q, q_f*(q)), θ_n(q, q_f*(q))) = p_rigid(q_r)``, with the rigid Jacobian of ``p`` (central
+    differences) as the iteration matrix; the static deflection ``q_f*`` of
+    :meth:`~flexlib.models.amm.AssumedModesModel.static_equilibrium`. Beyond the thesis.
+
+    Parameters
+    ----------
+    model : AssumedModesModel
+        Design model.
+    q_r : array_like (n,)
+        Joint angles of the rigid reference, rad.
+    iterations : int
+        Newton iterations (>= 1); the residual shrinks by about the ratio of deflection to reach per iteration.
+
+    Returns
+    -------
+    ndarray (n,)
+        Compensated joint angles, rad.
+    """
+    from flexlib.control.controllers import inclination_matrix
+
+    iterations = count("iterations", iterations)
+    n, N = model.n_links, model.N
+    c_last = inclination_matrix(model)[-1]
+
+    def pose(q_full):
+        return np.r_[model.tip_positions(q_full)[-1], c_last @ q_full]
+
+    q_r = np.asarray(q_r, dtype=float)
+    target = pose(np.r_[q_r, np.zeros(N - n)])
+    J = np.empty((3, n))
+    for i in range(n):
+        e = np.zeros(N)
+        e[i] = 1e-6
+        base = np.r_[q_r, np.zeros(N - n)]
+        J[:, i] = (pose(base + e) - pose(base - e)) / 2e-6
+    q = q_r.copy()
+    for _ in range(iterations):
+        q = q - np.linalg.lstsq(J, pose(np.r_[q, model.static_equilibrium(q)]) - target, rcond=None)[0]
+    return q
+
+
+class MPC:
+    """Gain-scheduled linear MPC with a scheduled Kalman filter, one OSQP solve per sample (module docstring).
+
+    Parameters
+    ----------
+    design : flexlib.control.controllers.Design
+        Controller knowledge (design model, reference, sample period, torque limits).
+    settings : MPCSettings, optional
+        Horizon, schedule, compensation, solver tolerance.
+
+    Attributes
+    ----------
+    solve_times_s : list of float
+        Wall time of every sample's computation (estimate, gradient, QP solve), s.
+    n_inexact : int
+        Samples whose QP stopped before OSQP's tolerance (its iterate used as it stands).
+    """
+
+    def __init__(self, design, settings: MPCSettings | None = None):
+        import osqp
+
+        from flexlib.control.controllers import bryson_weights, kalman_noise, linearise, measurement_matrix
+
+        if settings is not None and not isinstance(settings, MPCSettings):
+            raise ValueError(f"settings must be an MPCSettings, got {settings!r}")
+        self.settings = st = MPCSettings() if settings is None else settings
+        self.d, self.Ts = design, float(design.Ts)
+        m, ref = design.model, design.ref
+        n, N = design.n, m.N
+        nx, H = 2 * N, st.horizon
+        self.n, self.nx = n, nx
+        self.lim = lim = np.asarray(design.limits, dtype=float)
+        Q, R = bryson_weights(n, N, lim)
+        QN, RN = kalman_noise(lim)
+        self.C = C = measurement_matrix(m)
+        K = ref.t.size
+        t_end = float(ref.t[-1])
+        tj = np.arange(int(math.floor(t_end / st.schedule_s + 1e-9)) + 1) * st.schedule_s
+        if t_end - tj[-1] > 1e-9:
+            tj = np.r_[tj, t_end]
+        kj = np.minimum(np.round(tj / self.Ts).astype(int), K - 1)
+        q_pts = ref.q[kj]
+        q_pts[-1] = ref.q_target
+        # the points: static equilibria of the design arm on the compensated reference
+        q_comp = np.array([compensated_joints(m, qj) for qj in q_pts]) if st.compensate else q_pts.copy()
+        pts = []
+        for qj in q_comp:
+            lz = linearise(m, qj)
+            A1, B1 = zoh(lz["Ac"], lz["Bc"], self.Ts)
+            Pk = sla.solve_discrete_are(A1.T, C.T, B1 @ QN @ B1.T, RN)     # a-priori covariance
+            Mk = Pk @ C.T @ np.linalg.inv(C @ Pk @ C.T + RN)                 # filter gain
+            cq = condensed_qp(A1, B1, Q, R, sla.solve_discrete_are(A1, B1, Q, R), H, lim)
+            sig = 1.0 / float(np.mean(np.diag(cq["H"])))      # objective scale: conditions the solver, same argmin
+            x_j, u_j = np.r_[lz["q_eq"], np.zeros(N)], lz["tau_eq"]
+            pts.append({"A1": A1, "B1": B1, "M": Mk, "qf": lz["qf_eq"], "u": u_j, "x": x_j,
+                        "H": sig * cq["H"], "WPhi": sig * cq["WPhi"], "W": sig * cq["W"], "SR": sig * cq["SR"],
+                        "c": sig * (cq["WG"] @ np.tile(u_j, H) - cq["W"] @ np.tile(x_j, H))})
+        self.points, self.t_points = pts, tj
+        # the reference (x_ref, u_ref)
+        ks = np.arange(K)
+        dq = np.stack([np.interp(ref.t, tj, (q_comp - q_pts)[:, i]) for i in range(n)], axis=1)
+        self.q_offset = dq                                              # compensation along the reference, rad
+        Xr = np.zeros((K, nx))
+        Xr[:, :n], Xr[:, N:N + n] = ref.q + dq, ref.qd
+        for i in range(N - n):
+            Xr[:, n + i] = np.interp(ref.t, tj, np.array([p["qf"][i] for p in pts]))
+        g_share = np.array([p["u"] - design.rigid(q_comp[j], np.zeros(n))[2] for j, p in enumerate(pts)])
+        idx = np.unique(np.r_[np.arange(0, K, 10), K - 1])
+        tau_rigid = np.array([(lambda M_, c_, g_: M_ @ ref.qdd[k] + c_ + g_)(*design.rigid(Xr[k, :n], ref.qd[k]))
+                              for k in idx])
+        Ur = np.stack([np.interp(ks, idx, tau_rigid[:, i]) + np.interp(ref.t, tj, g_share[:, i])
+                       for i in range(n)], axis=1)
+        pad = H + 1                                   # the horizon runs past the end: the target held
+        Xr = np.vstack([Xr, np.repeat(Xr[-1:], pad, axis=0)])
+        Ur = np.vstack([Ur, np.repeat(Ur[-1:], pad, axis=0)])
+        self.Xr, self.Ur = Xr, Ur
+        # OSQP: dense upper-triangular Hessian pattern (the same for every point), box on the scaled torques
+        self.nz = nz = n * H
+        Pu = sp.csc_matrix(np.triu(np.ones((nz, nz))))
+        self._P_pattern = Pu
+        self._P_rows = Pu.indices
+        self._P_cols = np.repeat(np.arange(nz), np.diff(Pu.indptr))
+        self._osqp = osqp
+        S = osqp.SolverStatus
+        self._solved = int(S.OSQP_SOLVED)
+        #: statuses whose iterate is used: solved, solved inaccurate, iteration cap (a box QP is always feasible)
+        self._usable = {int(S.OSQP_SOLVED), int(S.OSQP_SOLVED_INACCURATE), int(S.OSQP_MAX_ITER_REACHED)}
+        self.reset()
+
+    def _px(self, j: int) -> np.ndarray:
+        return np.ascontiguousarray(self.points[j]["H"][self._P_rows, self._P_cols])
+
+    def reset(self) -> None:
+        """Restore the initial state: estimate at rest on the start, a fresh solver, no timings (Beyond the thesis).
+
+        Returns
+        -------
+        None
+        """
+        self.xh = self.Xr[0].copy()
+        self.xh[:self.n] = self.d.ref.q[0]          # the arm starts at rest on the (uncompensated) start
+        self.j = 0
+        Pu = self._P_pattern.copy()
+        Pu.data[:] = self._px(0)
+        st = self.settings
+        self._solver = s = self._osqp.OSQP()
+        s.setup(P=Pu, q=np.zeros(self.nz), A=sp.identity(self.nz, format="csc"), l=-np.ones(self.nz),
+                u=np.ones(self.nz), eps_abs=st.eps, eps_rel=st.eps, max_iter=st.max_iter, warm_starting=True,
+                polishing=False, verbose=False)
+        self.solve_times_s: list = []
+        self.n_inexact = 0
+        self.last = {}
+
+    def _point_at(self, t: float) -> int:
+        return int(np.argmin(np.abs(self.t_points - t)))
+
+    def gradient(self, k: int, j: int, xh: np.ndarray) -> np.ndarray:
+        """Gradient of the QP at sample k, point j, filtered estimate x̂ (scaled like the point's Hessian).
+
+        Parameters
+        ----------
+        k, j : int
+            Sample and schedule point.
+        xh : ndarray (2N,)
+            State estimate.
+
+        Returns
+        -------
+        ndarray (nH,)
+            Beyond the thesis.
+        """
+        p, H = self.points[j], self.settings.horizon
+        return (p["WPhi"] @ (xh - p["x"]) - p["c"] - p["W"] @ self.Xr[k + 1:k + H + 1].ravel()
+                - p["SR"] @ self.Ur[k:k + H].ravel())
+
+    def __call__(self, t: float, m) -> np.ndarray:
+        """Torques (n,) N m at sample time t from the measurement mapping (``q``, ``qd``, ``incl``).
+
+        Parameters
+        ----------
+        t : float
+            Time, s.
+        m : mapping
+            Measurement: joint angles (rad), rates (rad/s), link-end inclinations (rad).
+
+        Returns
+        -------
+        ndarray (n,)
+            N m, within the limits.
+
+        Raises
+        ------
+        ValueError
+            A measurement without the inclinations, or a QP the solver reports failed or non-finite.
+        """
+        t0 = time.perf_counter()
+        if "incl" not in m:
+            raise ValueError("MPC needs the link inclinations 'incl' in the measurement (a JointSensor row)")
+        y = np.concatenate((m["q"], m["qd"], m["incl"]))
+        k = min(int(round(t / self.Ts)), self.Xr.shape[0] - self.settings.horizon - 1)
+        j = self._point_at(t)
+        p = self.points[j]
+        if j != self.j:
+            self._solver.update(Px=self._px(j))
+            self.j = j
+        xh = self.xh + p["M"] @ (y - self.C @ self.xh)            # filtered estimate
+        self._solver.update(q=self.gradient(k, j, xh))
+        res = self._solver.solve(raise_error=False)
+        z = res.x
+        status = res.info.status_val
+        if status not in self._usable or z is None or not np.all(np.isfinite(z)):
+            raise ValueError(f"MPC QP failed at t = {t:.6g} s: OSQP status {res.info.status!r}")
+        if status != self._solved:
+            self.n_inexact += 1
+        u = self.lim * np.clip(z[:self.n], -1.0, 1.0)
+        # prediction to the next sample with the point's affine model (x_j, u_j its equilibrium)
+        self.xh = p["x"] + p["A1"] @ (xh - p["x"]) + p["B1"] @ (u - p["u"])
+        self.solve_times_s.append(time.perf_counter() - t0)
+        return u
