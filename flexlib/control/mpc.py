@@ -6,9 +6,12 @@ Paper C judged its model too slow for it. This controller predicts with the assu
 quadratic programme per 1 ms sample.
 
 **Reference.** The joint reference is shifted by the model's static deflection compensation
-(:func:`compensated_joints`: the deflected design arm puts its tip on the rigid reference's tip), the modal part
-is the quasi-static deflection there (rates zero), and the input reference ``u_ref`` is the rigid inverse dynamics
-``M_rr q̈ + c_r + g_r`` plus the deflection's gravity share ``τ_eq - g_r``.
+(:func:`compensated_joints`: the deflected design arm puts its tip on the rigid reference's tip). The elastic
+part is the quasi-static deflection under gravity and under the reference motion's inertial and centrifugal loads
+(first order, :meth:`MPC._reference`), so that joints and modes ask for the same motion; the input reference
+``u_ref`` is the joint rows of the design model's inverse dynamics along that state. (With the gravity sag alone
+as the elastic reference the 2 m/s circle diverged: the controller traded joint error against a deflection the
+motion cannot have.)
 
 **Model.** At schedule points ``t_j = j Δ_s`` (``Δ_s`` = :attr:`MPCSettings.schedule_s`, and the end of the task)
 the design model is linearised about its static equilibrium ``(x_j, u_j)`` on the compensated reference
@@ -27,7 +30,8 @@ condensed out: the QP in the scaled torques ``z = u / τ_max ∈ [-1, 1]^{nH}`` 
 
 **Estimate.** A scheduled steady-state Kalman filter on the sensor row ``[q, q̇, θ]`` (encoders, rates and the
 link-end inclinations of Paper D, Eq. (D.4); noise model :func:`flexlib.control.controllers.kalman_noise`):
-measurement update with the filter gain of the point, then the point's affine prediction with the applied torque.
+measurement update with the filter gain of the point, then the point's affine prediction with the applied torque
+(or the design model's nonlinear step, :attr:`MPCSettings.nonlinear_prediction`).
 The estimate starts at rest on the start configuration (where the arm is), not on the compensated reference.
 
 **Solver and what is compiled.** OSQP (Stellato et al. 2020; C library, warm started from the previous solution,
@@ -68,6 +72,10 @@ class MPCSettings:
     compensate : bool
         Track the compensated joint angles (:func:`compensated_joints`) so that the deflected tip reaches the
         rigid reference's tip, rather than the rigid reference's joint angles.
+    nonlinear_prediction : bool
+        Predict the estimate to the next sample with the design model's own RK4 step instead of the point's
+        affine model. Measured on the benchmark (nominal truth): the 2 m/s circle ends 0.2 mm from its target
+        instead of 44 mm, but after the tip impulse the loop goes unbounded, so the default is off.
     """
 
     horizon: int = 20
@@ -75,11 +83,15 @@ class MPCSettings:
     eps: float = 1e-4
     max_iter: int = 400
     compensate: bool = True
+    nonlinear_prediction: bool = False
+    disturbance_sigma: float = 0.002
 
     def __post_init__(self):
         count("horizon", self.horizon)
         positive("schedule_s", self.schedule_s)
         positive("eps", self.eps)
+        if not (math.isfinite(self.disturbance_sigma) and self.disturbance_sigma >= 0):
+            raise ValueError(f"disturbance_sigma must be finite and >= 0, got {self.disturbance_sigma!r}")
         count("max_iter", self.max_iter)
 
 
@@ -221,6 +233,7 @@ class MPC:
         import osqp
 
         from flexlib.control.controllers import bryson_weights, kalman_noise, linearise, measurement_matrix
+        from flexlib.control.loop import stable_substeps
 
         if settings is not None and not isinstance(settings, MPCSettings):
             raise ValueError(f"settings must be an MPCSettings, got {settings!r}")
@@ -248,33 +261,30 @@ class MPC:
         for qj in q_comp:
             lz = linearise(m, qj)
             A1, B1 = zoh(lz["Ac"], lz["Bc"], self.Ts)
-            Pk = sla.solve_discrete_are(A1.T, C.T, B1 @ QN @ B1.T, RN)     # a-priori covariance
-            Mk = Pk @ C.T @ np.linalg.inv(C @ Pk @ C.T + RN)                 # filter gain
+            # the estimator's model: state + constant input disturbance d (offset-free), x+ = A x + B (u + d)
+            # (without a disturbance model, d stays zero: the plain filter, zero gain rows for d)
+            if st.disturbance_sigma > 0:
+                Aa = np.block([[A1, B1], [np.zeros((n, nx)), np.eye(n)]])
+                Ca = np.hstack([C, np.zeros((C.shape[0], n))])
+                Qa = sla.block_diag(B1 @ QN @ B1.T, np.diag((st.disturbance_sigma * lim) ** 2))
+            else:
+                Aa, Ca, Qa = A1, C, B1 @ QN @ B1.T
+            Pk = sla.solve_discrete_are(Aa.T, Ca.T, Qa, RN)                  # a-priori covariance
+            Mk = Pk @ Ca.T @ np.linalg.inv(Ca @ Pk @ Ca.T + RN)              # filter gain
+            if st.disturbance_sigma == 0:
+                Mk = np.vstack([Mk, np.zeros((n, C.shape[0]))])
             cq = condensed_qp(A1, B1, Q, R, sla.solve_discrete_are(A1, B1, Q, R), H, lim)
             sig = 1.0 / float(np.mean(np.diag(cq["H"])))      # objective scale: conditions the solver, same argmin
             x_j, u_j = np.r_[lz["q_eq"], np.zeros(N)], lz["tau_eq"]
+            Tn = np.tile(np.eye(n), (H, 1))
             pts.append({"A1": A1, "B1": B1, "M": Mk, "qf": lz["qf_eq"], "u": u_j, "x": x_j,
                         "H": sig * cq["H"], "WPhi": sig * cq["WPhi"], "W": sig * cq["W"], "SR": sig * cq["SR"],
-                        "c": sig * (cq["WG"] @ np.tile(u_j, H) - cq["W"] @ np.tile(x_j, H))})
+                        "c": sig * (cq["WG"] @ np.tile(u_j, H) - cq["W"] @ np.tile(x_j, H)),
+                        "D": sig * (cq["WG"] + cq["SR"]) @ Tn})
         self.points, self.t_points = pts, tj
-        # the reference (x_ref, u_ref)
-        ks = np.arange(K)
-        dq = np.stack([np.interp(ref.t, tj, (q_comp - q_pts)[:, i]) for i in range(n)], axis=1)
-        self.q_offset = dq                                              # compensation along the reference, rad
-        Xr = np.zeros((K, nx))
-        Xr[:, :n], Xr[:, N:N + n] = ref.q + dq, ref.qd
-        for i in range(N - n):
-            Xr[:, n + i] = np.interp(ref.t, tj, np.array([p["qf"][i] for p in pts]))
-        g_share = np.array([p["u"] - design.rigid(q_comp[j], np.zeros(n))[2] for j, p in enumerate(pts)])
-        idx = np.unique(np.r_[np.arange(0, K, 10), K - 1])
-        tau_rigid = np.array([(lambda M_, c_, g_: M_ @ ref.qdd[k] + c_ + g_)(*design.rigid(Xr[k, :n], ref.qd[k]))
-                              for k in idx])
-        Ur = np.stack([np.interp(ks, idx, tau_rigid[:, i]) + np.interp(ref.t, tj, g_share[:, i])
-                       for i in range(n)], axis=1)
-        pad = H + 1                                   # the horizon runs past the end: the target held
-        Xr = np.vstack([Xr, np.repeat(Xr[-1:], pad, axis=0)])
-        Ur = np.vstack([Ur, np.repeat(Ur[-1:], pad, axis=0)])
-        self.Xr, self.Ur = Xr, Ur
+        self.Xr, self.Ur = self._reference(q_comp - q_pts, tj, np.array([p["qf"] for p in pts]))
+        self._sub = stable_substeps(m, self.Ts, q=pts[-1]["x"][:N])
+        self._h = self.Ts / self._sub
         # OSQP: dense upper-triangular Hessian pattern (the same for every point), box on the scaled torques
         self.nz = nz = n * H
         Pu = sp.csc_matrix(np.triu(np.ones((nz, nz))))
@@ -288,6 +298,47 @@ class MPC:
         self._usable = {int(S.OSQP_SOLVED), int(S.OSQP_SOLVED_INACCURATE), int(S.OSQP_MAX_ITER_REACHED)}
         self.reset()
 
+    def _reference(self, dq_pts, tj, qf_pts, every: int = 5):
+        """Reference state and input along the task, padded by the horizon (the target held after the end).
+
+        Joints: the task's reference plus the compensation ``dq`` (interpolated between the points). Elastic
+        coordinates: the quasi-static deflection under gravity *and* the reference's inertial and centrifugal
+        loads, ``q_f = q_f*(q) - K_ff⁻¹ (M_fr(q) q̈_ref + c_f(q, q̇_ref))`` (first order in the loads; rates and
+        accelerations by differences). Input: the joint rows of the design model's inverse dynamics
+        ``M q̈ + c + g`` (Eq. (C.60), armature included) along that state. Evaluated every ``every`` samples with
+        the compiled ``mcg`` kernel and interpolated.
+        """
+        d, m, ref = self.d, self.d.model, self.d.ref
+        n, N, K, Ts = self.n, m.N, ref.t.size, self.Ts
+        dq = np.stack([np.interp(ref.t, tj, dq_pts[:, i]) for i in range(n)], axis=1)
+        self.q_offset = dq                                              # compensation along the reference, rad
+        qs = ref.q + dq
+        qf_s = np.stack([np.interp(ref.t, tj, qf_pts[:, i]) for i in range(N - n)], axis=1)
+        idx = np.unique(np.r_[np.arange(0, K, every), K - 1])
+        kern, prm = m.kernels, m.params
+        Mw, cw, gw = np.empty((N, N)), np.empty(N), np.empty(N)
+        kf = np.asarray(m.k_diag, float)[n:]
+        qf_i = np.empty((idx.size, N - n))
+        for r, k in enumerate(idx):
+            kern.mcg(np.r_[qs[k], qf_s[k]], np.r_[ref.qd[k], np.zeros(N - n)], prm, Mw, cw, gw)
+            qf_i[r] = qf_s[k] - (Mw[n:, :n] @ ref.qdd[k] + cw[n:]) / kf
+        qf = np.stack([np.interp(np.arange(K), idx, qf_i[:, i]) for i in range(N - n)], axis=1)
+        qfd = np.gradient(qf, Ts, axis=0)
+        qfdd = np.gradient(qfd, Ts, axis=0)
+        Ja = np.asarray(m.armature, float)
+        u_i = np.empty((idx.size, n))
+        for r, k in enumerate(idx):
+            kern.mcg(np.r_[qs[k], qf[k]], np.r_[ref.qd[k], qfd[k]], prm, Mw, cw, gw)
+            u_i[r] = (Mw @ np.r_[ref.qdd[k], qfdd[k]] + cw + gw)[:n] + Ja * ref.qdd[k]
+        Ur = np.stack([np.interp(np.arange(K), idx, u_i[:, i]) for i in range(n)], axis=1)
+        Xr = np.hstack([qs, qf, ref.qd, qfd])
+        pad = self.settings.horizon + 1                # the horizon runs past the end: the target held
+        Xr = np.vstack([Xr, np.repeat(Xr[-1:], pad, axis=0)])
+        Xr[K:, N:] = 0.0
+        Ur = np.vstack([Ur, np.repeat(Ur[-1:], pad, axis=0)])
+        _ = d
+        return Xr, Ur
+
     def _px(self, j: int) -> np.ndarray:
         return np.ascontiguousarray(self.points[j]["H"][self._P_rows, self._P_cols])
 
@@ -298,7 +349,7 @@ class MPC:
         -------
         None
         """
-        self.xh = self.Xr[0].copy()
+        self.xh = np.r_[self.Xr[0], np.zeros(self.n)]       # [x; d], no disturbance known
         self.xh[:self.n] = self.d.ref.q[0]          # the arm starts at rest on the (uncompensated) start
         self.j = 0
         Pu = self._P_pattern.copy()
@@ -331,8 +382,9 @@ class MPC:
             Beyond the thesis.
         """
         p, H = self.points[j], self.settings.horizon
-        return (p["WPhi"] @ (xh - p["x"]) - p["c"] - p["W"] @ self.Xr[k + 1:k + H + 1].ravel()
-                - p["SR"] @ self.Ur[k:k + H].ravel())
+        nx = self.nx
+        return (p["WPhi"] @ (xh[:nx] - p["x"]) - p["c"] - p["W"] @ self.Xr[k + 1:k + H + 1].ravel()
+                - p["SR"] @ self.Ur[k:k + H].ravel() + p["D"] @ xh[nx:])
 
     def __call__(self, t: float, m) -> np.ndarray:
         """Torques (n,) N m at sample time t from the measurement mapping (``q``, ``qd``, ``incl``).
@@ -364,7 +416,8 @@ class MPC:
         if j != self.j:
             self._solver.update(Px=self._px(j))
             self.j = j
-        xh = self.xh + p["M"] @ (y - self.C @ self.xh)            # filtered estimate
+        nx = self.nx
+        xh = self.xh + p["M"] @ (y - self.C @ self.xh[:nx])       # filtered estimate [x; d]
         self._solver.update(q=self.gradient(k, j, xh))
         res = self._solver.solve(raise_error=False)
         z = res.x
@@ -374,7 +427,10 @@ class MPC:
         if status != self._solved:
             self.n_inexact += 1
         u = self.lim * np.clip(z[:self.n], -1.0, 1.0)
-        # prediction to the next sample with the point's affine model (x_j, u_j its equilibrium)
-        self.xh = p["x"] + p["A1"] @ (xh - p["x"]) + p["B1"] @ (u - p["u"])
+        x, dist = xh[:nx], xh[nx:]
+        if self.settings.nonlinear_prediction:    # the design model's own RK4 step over the sample
+            self.xh = np.r_[self.d.model.step(x, u + dist, self._h, n_steps=self._sub), dist]
+        else:                                     # the point's affine model (x_j, u_j its equilibrium)
+            self.xh = np.r_[p["x"] + p["A1"] @ (x - p["x"]) + p["B1"] @ (u + dist - p["u"]), dist]
         self.solve_times_s.append(time.perf_counter() - t0)
         return u

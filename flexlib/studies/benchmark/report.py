@@ -18,7 +18,7 @@ from .runner import TIMING_COLUMNS, run_grid, simulate_case
 __all__ = ["FULL_GRID", "FAST_GRID", "ROBUST_GRID", "TABLE_NAME", "results_path", "notebook_grid", "figures",
            "best_and_worst", "summary", "unstable_cases"]
 
-FULL_GRID = {"controllers": ["pd", "cascade", "cascade_comp", "zv", "zvd", "ct", "lqr", "composite"],
+FULL_GRID = {"controllers": ["pd", "cascade", "cascade_comp", "zv", "zvd", "ct", "lqr", "composite", "mpc"],
              "tasks": ["joint_large", "cart_short", "tip_impulse", "circle"],
              "payloads": [0.0, 1.0, 2.0],
              "configs": ["D_start", "horizontal", "raised", "folded"]}
@@ -152,7 +152,7 @@ def best_and_worst(df, task: str | None = None):
 
 
 def figures(df) -> dict:
-    """Heat map, Pareto plot and best/worst time responses of a results table.
+    """Heat map, settling-vs-torque plot, error-vs-vibration trade-off and best/worst responses of a results table.
 
     Parameters
     ----------
@@ -162,8 +162,8 @@ def figures(df) -> dict:
     Returns
     -------
     dict
-        ``{"A.benchmark_heatmap": Figure, "A.benchmark_pareto": Figure, "A.benchmark_responses": Figure}``
-        (Beyond the thesis).
+        ``{"A.benchmark_heatmap": Figure, "A.benchmark_pareto": Figure, "A.benchmark_tradeoff": Figure,
+        "A.benchmark_responses": Figure}`` (Beyond the thesis).
     """
     import matplotlib.pyplot as plt
 
@@ -208,6 +208,34 @@ def figures(df) -> dict:
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     out["A.benchmark_pareto"] = fig
+
+    # the trade-off the benchmark asks about: static error vs residual vibration, coloured by the peak torque
+    fig, ax = plt.subplots(figsize=(6.0, 4.4))
+    ok_all = df[df["ok"] & df["stable"].astype(bool)]
+    med = ok_all.groupby("controller")[["final_error_m", "residual_rms_m", "peak_torque_ratio"]].median()
+    med = med.reindex([c for c in ctrls if c in med.index])
+    sc = ax.scatter(1e3 * med["final_error_m"], 1e3 * med["residual_rms_m"], c=med["peak_torque_ratio"],
+                    cmap="viridis", vmin=0, vmax=1, s=60, edgecolors="k", linewidths=0.5, zorder=3)
+    for c, row in med.iterrows():
+        ax.annotate(c, (1e3 * row["final_error_m"], 1e3 * row["residual_rms_m"]), textcoords="offset points",
+                    xytext=(5, 4), fontsize=7)
+    front = [c for c in med.index if not any((med.loc[o, "final_error_m"] <= med.loc[c, "final_error_m"])
+                                             and (med.loc[o, "residual_rms_m"] <= med.loc[c, "residual_rms_m"])
+                                             and o != c for o in med.index)]
+    pf = med.loc[front].sort_values("final_error_m")
+    ax.plot(1e3 * pf["final_error_m"], 1e3 * pf["residual_rms_m"], "k--", lw=0.8, zorder=2,
+            label="Pareto front (medians)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    x = 1e3 * med["final_error_m"].to_numpy(dtype=float)
+    ax.set_xlim(np.nanmin(x) / 1.5, np.nanmax(x) * 3.0)         # room for the labels
+    ax.set_xlabel("median final tip error (mm)")
+    ax.set_ylabel("median residual vibration RMS (mm)")
+    ax.set_title("Static error vs residual vibration, bounded cases of every task", fontsize=9)
+    fig.colorbar(sc, ax=ax, label="median peak torque / joint limit (-)")
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    out["A.benchmark_tradeoff"] = fig
 
     moving = df[df["task"] != "tip_impulse"]
     best, worst = best_and_worst(moving if len(moving) else df)
