@@ -103,3 +103,19 @@ def test_bad_settings_and_measurements(design, controller):
         mpc.MPC(design, settings={"horizon": 5})
     with pytest.raises(ValueError, match="incl"):
         controller(0.0, {"q": np.zeros(3), "qd": np.zeros(3)})
+
+
+def test_disturbance_estimate_removes_a_payload_offset():
+    """Offset-free: with the truth's payload 1 kg off the design's, the disturbance model shrinks the final error.
+
+    Without it the joint loop settles where the design model's gravity balances (hundreds of mm at the tip on
+    this case); with it the joint error goes to zero and what remains is the compensation computed for the wrong
+    payload (tens of mm at most).
+    """
+    off = B.simulate_case(lambda d: mpc.MPC(d, mpc.MPCSettings(disturbance_sigma=0.0)), "joint_large", 2.0,
+                          "D_start", truth="soft")
+    on = B.run_case("mpc", "joint_large", 2.0, "D_start", truth="soft")
+    err_off = np.linalg.norm(off["tip"][-1] - off["ref"].tip_target)
+    assert on["stable"] and err_off > 0.1 and on["final_error_m"] < 0.2 * err_off
+    with pytest.raises(ValueError, match="disturbance_sigma"):
+        mpc.MPCSettings(disturbance_sigma=-1.0)

@@ -76,6 +76,13 @@ class MPCSettings:
         Predict the estimate to the next sample with the design model's own RK4 step instead of the point's
         affine model. Measured on the benchmark (nominal truth): the 2 m/s circle ends 0.2 mm from its target
         instead of 44 mm, but after the tip impulse the loop goes unbounded, so the default is off.
+    disturbance_sigma : float
+        Standard deviation per sample of the random walk of a constant joint-torque disturbance ``d`` that the
+        Kalman filter estimates beside the state (``x⁺ = A x + B (u + d)``), as a fraction of each joint's limit
+        (>= 0; 0: no disturbance model). The MPC then cancels ``d``: offset-free against a wrong payload or
+        stiffness. Measured on the benchmark: with 0 the soft/stiff truths end 260-360 mm from the target with a
+        2 kg payload (the controller assumes 1 kg) or leave the bounded region with none; with 0.002 all twelve
+        robustness cases stay bounded (median final error 14 mm), at the price of one nominal tip impulse.
     """
 
     horizon: int = 20
