@@ -26,7 +26,7 @@ def main():
     stable = sum(r[3] for r in rows)
     print(f"MPC over {len(rows)} nominal cases ({stable} stable), {t.size} samples: per-sample solve median "
           f"{np.median(t):.3f} ms, p99 {np.percentile(t, 99):.3f} ms, max {t.max():.3f} ms (target p99 <= 1 ms); "
-          f"{sum(r[5] for r in rows)} samples stopped before OSQP's tolerance")
+          f"{sum(r[5] for r in rows)} samples stopped before OSQP's tolerance; {int(np.sum(t > 1.0))} samples over 1 ms")
     for task in TASKS:
         tt = np.concatenate([a for a, r in zip(all_t, rows) if r[0] == task])
         print(f"  {task:12s} median {np.median(tt):.3f} ms  p99 {np.percentile(tt, 99):.3f} ms  max {tt.max():.3f} ms")

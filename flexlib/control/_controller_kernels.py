@@ -25,41 +25,56 @@ def pd_step(k, m, P, S, tau, log):
 
 
 @numba.njit(cache=True)
-def _observer_update(m, A, B, C, L, cx, tau_eq, u, xh, ybuf, tmp):
-    """Kalman predictor ``x̂ ← A x̂ + B (u - τ_eq) + L (y - C x̂)`` with ``y = m - C x_eq`` (deviation form)."""
-    nx, n, ny = A.shape[0], B.shape[1], C.shape[0]
+def _filter(k, m, Pe, xh):
+    """Measurement update of the scheduled Kalman filter: ``x̂_f = x̂ + M_j (y - C x̂)`` into ``Pe``'s scratch.
+
+    ``Pe = (C, Ms, As, Bs, Xs, Us, jk, ybuf, xf)``: measurement matrix, per-point filter gains, one-sample models,
+    equilibria and their torques, the point of every sample, scratch. Returns the point j in force.
+    """
+    C, Ms, As, Bs, Xs, Us, jk, ybuf, xf = Pe
+    nx, ny = C.shape[1], C.shape[0]
+    j = jk[min(k, jk.size - 1)]
     for r in range(ny):
         s = 0.0
-        for j in range(nx):
-            s += C[r, j] * xh[j]
-        ybuf[r] = (m[r] - cx[r]) - s
+        for i in range(nx):
+            s += C[r, i] * xh[i]
+        ybuf[r] = m[r] - s
     for i in range(nx):
         s = 0.0
-        for j in range(nx):
-            s += A[i, j] * xh[j]
-        s2 = 0.0
-        for j in range(n):
-            s2 += B[i, j] * (u[j] - tau_eq[j])
-        s3 = 0.0
         for r in range(ny):
-            s3 += L[i, r] * ybuf[r]
-        tmp[i] = s + s2 + s3
+            s += Ms[j, i, r] * ybuf[r]
+        xf[i] = xh[i] + s
+    return j
+
+
+@numba.njit(cache=True)
+def _predict(j, Pe, u, xh):
+    """Prediction with the point's affine model: ``x̂ ← x_j + A_j (x̂_f - x_j) + B_j (u - u_j)``."""
+    C, Ms, As, Bs, Xs, Us, jk, ybuf, xf = Pe
+    nx, n = Bs.shape[1], Bs.shape[2]
     for i in range(nx):
-        xh[i] = tmp[i]
+        s = Xs[j, i]
+        for l in range(nx):
+            s += As[j, i, l] * (xf[l] - Xs[j, l])
+        for l in range(n):
+            s += Bs[j, i, l] * (u[l] - Us[j, l])
+        xh[i] = s
 
 
 @numba.njit(cache=True)
 def lqr_step(k, m, P, S, tau, log):
-    """``u = u_ff - K (x̂ - x_ref)``, saturated, then the predictor update (state S = x̂)."""
-    A, B, C, L, cx, tau_eq, K, Xr, Uff, lim, ybuf, tmp = P
+    """``u = u_ff - K (x̂_f - x_ref)`` on the filtered estimate, saturated, then the prediction (state S = x̂)."""
+    Pe, K, Xr, Uff, lim = P
+    xf = Pe[8]
+    j = _filter(k, m, Pe, S)
     n, nx = K.shape
     kr = min(k, Xr.shape[0] - 1)
     for i in range(n):
         s = 0.0
-        for j in range(nx):
-            s += K[i, j] * (S[j] - Xr[kr, j])
+        for l in range(nx):
+            s += K[i, l] * (xf[l] - Xr[kr, l])
         tau[i] = min(max(Uff[kr, i] - s, -lim[i]), lim[i])
-    _observer_update(m, A, B, C, L, cx, tau_eq, tau, S, ybuf, tmp)
+    _predict(j, Pe, tau, S)
 
 
 @lru_cache(maxsize=8)
@@ -102,15 +117,17 @@ def model_steps(kern):
 
     @numba.njit(cache=False)
     def composite_step(k, m, P, S, tau, log):
-        Pc, Pobs, Kf, f, lim = P
-        A, B, C, L, cx, tau_eq, ybuf, tmp = Pobs
+        Pc, Pe, Kf, f, xf_ref, lim = P
+        xf = Pe[8]
+        jp = _filter(k, m, Pe, S)
         rigid_ct(k, m, Pc, tau)
         n, nf = Kf.shape
+        kr = min(k, xf_ref.shape[0] - 1)
         for i in range(n):
             s = 0.0
             for j in range(nf):
-                s += Kf[i, j] * S[f[j]]
+                s += Kf[i, j] * (xf[f[j]] - xf_ref[kr, j])
             tau[i] = min(max(tau[i] - s, -lim[i]), lim[i])
-        _observer_update(m, A, B, C, L, cx, tau_eq, tau, S, ybuf, tmp)
+        _predict(jp, Pe, tau, S)
 
     return ct_step, composite_step

@@ -22,13 +22,18 @@ come from stated rules, the same for every task (never tuned per task):
 ``lqr``
     Discrete LQR on the flexible model linearised about the target equilibrium (``flexlib.amm.analysis.linearize``,
     python-control ``dlqr``), Bryson weights (joint error 0.01 rad, modal 5 mm, rates 0.1 rad/s and 0.05 m/s,
-    torque the joint limit), with a steady-state Kalman predictor (``dlqe``) from the encoders (q, q̇) and the link
-    inclinations (an IMU-fused inclination per link as in Paper D): torque-disturbance 1 % of the limit, sensor noise
-    1e-5 rad, 1e-3 rad/s, 1e-3 rad.
+    torque the joint limit), on the filtered estimate of a scheduled steady-state Kalman filter
+    (:func:`estimator_schedule`: the model linearised about its static equilibria every 0.25 s along the reference,
+    the point nearest in time in force) from the encoders (q, q̇) and the link inclinations (an IMU-fused
+    inclination per link as in Paper D): torque-disturbance 1 % of the limit, sensor noise 1e-5 rad, 1e-3 rad/s,
+    1e-3 rad. The elastic reference is the static deflection along the reference. (With one Kalman predictor
+    linearised at the target, as before 22 Dec 2026, the loop left the bounded region on the 2 m/s circle: the same
+    gain on the true state stayed bounded, so the predictor was at fault.)
 ``composite``
     Singular-perturbation composite control (Siciliano & Book 1988): slow part the rigid computed torque ``ct``, fast
     part a discrete LQR on the flexible (boundary-layer) subsystem of the linearised model, acting on the modal
-    state estimated by the same Kalman predictor. Uses the flexible model (Beyond the thesis).
+    state estimated by the same scheduled Kalman filter (its deviation from the static deflection along the
+    reference). Uses the flexible model (Beyond the thesis).
 
 The measurement is a mapping with ``"q"``, ``"qd"`` (joint encoders and rates) and ``"incl"`` (absolute
 inclination of every link's end, rad: the quantity the IMU fusion of Paper D estimates; ideal sensor).
@@ -397,6 +402,8 @@ def measurement_matrix(model) -> np.ndarray:
 #: Kalman design of the benchmark's estimators: torque-disturbance standard deviation as a fraction of the joint
 #: limit, and the standard deviations of the encoder (rad), rate (rad/s) and inclination (rad) measurements
 KALMAN_TORQUE_FRACTION, KALMAN_SIGMAS = 0.01, (1e-5, 1e-3, 1e-3)
+#: process-noise floor of the scheduled filters on every state, relative to the largest torque-noise variance
+KALMAN_STATE_FLOOR = 1e-6
 
 
 def kalman_noise(limits):
@@ -420,7 +427,7 @@ def kalman_noise(limits):
 
 
 def _linear_design(design: Design):
-    """Discrete linearised model about the target, Kalman predictor gain, measurement matrix (cached)."""
+    """Discrete linearised model about the target and the measurement matrix (cached)."""
     if "lin" in design.cache:
         return design.cache["lin"]
     import control
@@ -432,9 +439,7 @@ def _linear_design(design: Design):
     A, B = np.asarray(dsys.A), np.asarray(dsys.B)
     Cincl = inclination_matrix(m)
     C = measurement_matrix(m)
-    QN, RN = kalman_noise(design.limits)
-    L, _, _ = control.dlqe(A, B, C, QN, RN)
-    out = {"A": A, "B": B, "C": C, "L": np.asarray(L), "x_eq": np.r_[q_eq, np.zeros(N)], "tau_eq": tau_eq,
+    out = {"A": A, "B": B, "C": C, "x_eq": np.r_[q_eq, np.zeros(N)], "tau_eq": tau_eq,
            "qf_eq": qf_eq, "Cincl": Cincl}
     design.cache["lin"] = out
     return out
@@ -466,16 +471,207 @@ def bryson_weights(n: int, N: int, limits):
     return np.diag(np.r_[wq, wv]), np.diag(1 / np.asarray(limits, dtype=float)**2)
 
 
-def _observer_params(design: Design) -> tuple:
-    """(A, B, C, L, C x_eq, τ_eq, scratch) of the compiled Kalman predictor, and its initial state x̂_0."""
-    lin = _linear_design(design)
+#: spacing of the linearisation points of the scheduled estimators (and of the MPC) along the reference, s
+SCHEDULE_S = 0.25
+
+
+def zoh(Ac: np.ndarray, Bc: np.ndarray, h: float):
+    """Zero-order-hold discretisation ``(e^{A h}, ∫_0^h e^{A s} ds B)`` by the augmented matrix exponential.
+
+    Parameters
+    ----------
+    Ac, Bc : ndarray
+        Continuous model (nx, nx), (nx, nu).
+    h : float
+        Hold period, s.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(A, B)``. Beyond the thesis.
+    """
+    import scipy.linalg as sla
+
+    nx, nu = Bc.shape
+    E = np.zeros((nx + nu, nx + nu))
+    E[:nx, :nx], E[:nx, nx:] = Ac * h, Bc * h
+    F = sla.expm(E)
+    return F[:nx, :nx], F[:nx, nx:]
+
+
+def dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, *, tol: float = 1e-12,
+         max_iter: int = 80) -> np.ndarray:
+    """Stabilising solution X of the discrete algebraic Riccati equation by the structure-preserving doubling.
+
+    ``X = Aᵀ X A - Aᵀ X B (R + Bᵀ X B)⁻¹ Bᵀ X A + Q``. The doubling iteration (Chu, Fan and Lin 2005)
+    ``A ← A (I + G H)⁻¹ A``, ``G ← G + A (I + G H)⁻¹ G Aᵀ``, ``H ← H + Aᵀ H (I + G H)⁻¹ A`` from ``G = B R⁻¹ Bᵀ``,
+    ``H = Q`` converges quadratically to ``H = X`` when (A, B) is stabilisable and (A, Q) detectable; unlike the
+    QZ-reordering solver of scipy it needs no eigenvalue ordering, which failed on the benchmark's filter pencils
+    (slow modes near the unit circle, a rank-deficient Q and a tiny R) with one BLAS thread. Beyond the thesis.
+
+    Parameters
+    ----------
+    A, B, Q, R : ndarray
+        (nx, nx), (nx, nu), (nx, nx) symmetric PSD, (nu, nu) symmetric PD.
+    tol : float
+        Relative change of H that ends the iteration.
+    max_iter : int
+        Iterations allowed (each squares the closed-loop contraction).
+
+    Returns
+    -------
+    ndarray (nx, nx)
+        X, symmetric.
+
+    Raises
+    ------
+    ValueError
+        Shapes that do not fit, or no convergence (the residual of the equation is named).
+    """
+    A, B, Q, R = (np.asarray(x, dtype=float) for x in (A, B, Q, R))
+    nx = A.shape[0]
+    if A.shape != (nx, nx) or B.shape[0] != nx or Q.shape != (nx, nx) or R.shape != (B.shape[1],) * 2:
+        raise ValueError(f"dare: shapes A {A.shape}, B {B.shape}, Q {Q.shape}, R {R.shape} do not fit")
+    Ak = A.copy()
+    G = B @ np.linalg.solve(R, B.T)
+    G = 0.5 * (G + G.T)
+    H = 0.5 * (Q + Q.T)
+    eye = np.eye(nx)
+    with np.errstate(all="ignore"):              # an unstabilisable pair overflows: reported below
+        for _ in range(max_iter):
+            W = eye + G @ H
+            try:
+                WA = np.linalg.solve(W, Ak)
+                WG = np.linalg.solve(W, G)
+            except np.linalg.LinAlgError:        # singular I + G H: no stabilising solution reached
+                H = np.full_like(H, np.nan)
+                break
+            H_new = H + Ak.T @ H @ WA
+            G = G + Ak @ WG @ Ak.T
+            Ak = Ak @ WA
+            H_new, G = 0.5 * (H_new + H_new.T), 0.5 * (G + G.T)
+            done = not np.all(np.isfinite(H_new)) or np.max(np.abs(H_new - H)) <= tol * np.max(np.abs(H_new))
+            H = H_new
+            if done:
+                break
+        X = H
+        finite = bool(np.all(np.isfinite(X)))
+        if finite:
+            BX = B.T @ X
+            res = A.T @ X @ A - A.T @ X @ B @ np.linalg.solve(R + BX @ B, BX @ A) + Q - X
+        else:
+            res = np.full(1, np.inf)
+    if not finite or np.max(np.abs(res)) > 1e-8 * max(1.0, np.max(np.abs(X))):
+        raise ValueError(f"dare: the doubling did not converge (residual {np.max(np.abs(res)):.3g} against "
+                         f"|X| {np.max(np.abs(X)):.3g}); is (A, B) stabilisable and (A, Q) detectable?")
+    return X
+
+
+def schedule_times(ref, spacing: float = SCHEDULE_S):
+    """Times of the linearisation points along a reference (every ``spacing`` s and the end) and their joints.
+
+    Parameters
+    ----------
+    ref : Reference
+        Sampled reference.
+    spacing : float
+        Spacing, s (> 0).
+
+    Returns
+    -------
+    tuple
+        ``t_j`` (J,) s and ``q_j`` (J, n) rad (the last one the target). Beyond the thesis.
+    """
+    K, t_end = ref.t.size, float(ref.t[-1])
+    Ts = float(ref.t[1] - ref.t[0]) if K > 1 else 1.0
+    tj = np.arange(int(math.floor(t_end / spacing + 1e-9)) + 1) * spacing
+    if t_end - tj[-1] > 1e-9:
+        tj = np.r_[tj, t_end]
+    kj = np.minimum(np.round(tj / Ts).astype(int), K - 1)
+    qj = np.array(ref.q[kj], dtype=float)
+    qj[-1] = ref.q_target
+    return tj, qj
+
+
+def estimator_schedule(design: Design, q_points, disturbance_sigma: float = 0.0) -> list:
+    """Scheduled steady-state Kalman filter of the benchmark's model-based controllers (LQR, composite, MPC).
+
+    At each point the design model is linearised about its static equilibrium (:func:`linearise`) and discretised
+    at the sample period (:func:`zoh`); the filter gain ``M = P Cᵀ (C P Cᵀ + R_N)⁻¹`` comes from the a-priori
+    covariance P of the DARE with the noise of :func:`kalman_noise` and the sensor row ``[q, q̇, θ]``
+    (:func:`measurement_matrix`). With ``disturbance_sigma > 0`` the filter's state holds a constant joint-torque
+    disturbance d beside x (``x⁺ = A x + B (u + d)``, d a random walk of that standard deviation per sample, as a
+    fraction of each limit) and M has 2N + n rows. Beyond the thesis.
+
+    Parameters
+    ----------
+    design : Design
+        Controller knowledge.
+    q_points : array_like (J, n)
+        Joint angles of the points, rad.
+    disturbance_sigma : float
+        Disturbance random walk per sample, fraction of the limit (>= 0).
+
+    Returns
+    -------
+    list of dict
+        Per point: ``A1``, ``B1`` (one-sample model), ``M`` (filter gain), ``x`` (2N,) equilibrium state, ``u``
+        (n,) its torques N m, ``qf`` its static deflection, ``lz`` the continuous linearisation.
+    """
+    import scipy.linalg as sla
+
+    m, n = design.model, design.n
+    nx = 2 * m.N
+    lim = np.asarray(design.limits, dtype=float)
+    QN, RN = kalman_noise(lim)
+    C = measurement_matrix(m)
+    pts = []
+    for qj in np.atleast_2d(np.asarray(q_points, dtype=float)):
+        lz = linearise(m, qj)
+        A1, B1 = zoh(lz["Ac"], lz["Bc"], design.Ts)
+        Qx = B1 @ QN @ B1.T
+        # + a floor of 1e-6 of its largest variance on every state (model error besides the torque noise, which
+        # alone is of rank n)
+        Qx = Qx + np.eye(nx) * (KALMAN_STATE_FLOOR * np.max(np.diag(Qx)))
+        if disturbance_sigma > 0:
+            Aa = np.block([[A1, B1], [np.zeros((n, nx)), np.eye(n)]])
+            Ca = np.hstack([C, np.zeros((C.shape[0], n))])
+            Qa = sla.block_diag(Qx, np.diag((disturbance_sigma * lim) ** 2))
+        else:
+            Aa, Ca, Qa = A1, C, Qx
+        P = dare(Aa.T, Ca.T, Qa, RN)                                   # a-priori covariance
+        M = P @ Ca.T @ np.linalg.inv(Ca @ P @ Ca.T + RN)
+        pts.append({"A1": A1, "B1": B1, "M": M, "x": np.r_[lz["q_eq"], np.zeros(m.N)], "u": lz["tau_eq"],
+                    "qf": lz["qf_eq"], "lz": lz})
+    return pts
+
+
+def _estimator_params(design: Design, spacing: float = SCHEDULE_S):
+    """Parameters of the compiled scheduled filter (LQR, composite), its start state, and the points."""
+    tj, qj = schedule_times(design.ref, spacing)
+    pts = estimator_schedule(design, qj)
+    K = design.ref.t.size
+    jk = np.abs(design.ref.t[:, None] - tj[None, :]).argmin(axis=1).astype(np.int64)   # nearest point in time
     c = np.ascontiguousarray
-    C = lin["C"]
-    params = (c(lin["A"]), c(lin["B"]), c(C), c(lin["L"]), c(C @ lin["x_eq"]), c(lin["tau_eq"]),
-              np.empty(C.shape[0]), np.empty(lin["A"].shape[0]))
-    x0 = np.zeros(lin["A"].shape[0])                 # deviation from x_eq
-    x0[:design.n] = design.ref.q[0] - lin["x_eq"][:design.n]
-    return params, x0
+    C = measurement_matrix(design.model)
+    Pe = (c(C), c(np.array([p["M"] for p in pts])), c(np.array([p["A1"] for p in pts])),
+          c(np.array([p["B1"] for p in pts])), c(np.array([p["x"] for p in pts])),
+          c(np.array([p["u"] for p in pts])), c(jk), np.empty(C.shape[0]), np.empty(C.shape[1]))
+    x0 = pts[0]["x"].copy()                          # at rest on the start, its static deflection
+    x0[:design.n] = design.ref.q[0]
+    _ = K
+    return Pe, x0, tj, pts
+
+
+def _quasi_static_reference(design: Design, tj, pts) -> np.ndarray:
+    """The reference state ``[q_ref, q_f*, q̇_ref, 0]`` with the static deflection interpolated between points."""
+    ref, n, N = design.ref, design.n, design.model.N
+    X = np.zeros((ref.t.size, 2 * N))
+    X[:, :n], X[:, N:N + n] = ref.q, ref.qd
+    qf = np.array([p["qf"] for p in pts])
+    for i in range(N - n):
+        X[:, n + i] = np.interp(ref.t, tj, qf[:, i])
+    return X
 
 
 class LQRObserver(_Base):
@@ -501,11 +697,11 @@ class LQRObserver(_Base):
         self.x_ref[:, N:N + n] = ref.qd
         g = design.gravity_along(ref.q)
         self.u_ff = lin["tau_eq"] + g - g[-1]
-        obs, x0 = _observer_params(design)
+        Pe, x0, tj, pts = _estimator_params(design)
         c = np.ascontiguousarray
-        self._set_step(_ck.lqr_step, obs[:6] + (c(self.K), c(self.x_ref), c(self.u_ff),
-                                                 c(design.limits, dtype=float)) + obs[6:], x0, n,
-                       inputs={"q": 0, "qd": n, "incl": 2 * n})
+        self.x_ref_abs = _quasi_static_reference(design, tj, pts)
+        self._set_step(_ck.lqr_step, (Pe, c(self.K), c(self.x_ref_abs), c(self.u_ff),
+                                      c(design.limits, dtype=float)), x0, n, inputs={"q": 0, "qd": n, "incl": 2 * n})
 
 
 class Composite(_Base):
@@ -531,12 +727,13 @@ class Composite(_Base):
         Qf = np.diag(np.r_[np.full(m, 1 / 0.005**2), np.full(m, 1 / 0.05**2)])
         Kf, _, _ = control.dlqr(Af, Bf, Qf, np.diag(1 / design.limits**2))
         self.Kf, self.f = np.asarray(Kf), f
-        obs, x0 = _observer_params(design)
-        # x̂[f]: modal deviation from the target's static deflection (x_eq holds it)
+        Pe, x0, tj, pts = _estimator_params(design)
+        # the fast part acts on the elastic deviation from the quasi-static deflection along the reference
+        xf_ref = _quasi_static_reference(design, tj, pts)[:, f]
+        c = np.ascontiguousarray
         self._set_step(_ck.model_steps(design.model.kernels)[1],
-                       (_ct_params(design, self.kp, self.kd), obs, np.ascontiguousarray(self.Kf),
-                        np.ascontiguousarray(f, dtype=np.int64), np.ascontiguousarray(design.limits, dtype=float)),
-                       x0, n, inputs={"q": 0, "qd": n, "incl": 2 * n})
+                       (_ct_params(design, self.kp, self.kd), Pe, c(self.Kf), c(f, dtype=np.int64), c(xf_ref),
+                        c(design.limits, dtype=float)), x0, n, inputs={"q": 0, "qd": n, "incl": 2 * n})
 
 
 def make_mpc(design: Design):

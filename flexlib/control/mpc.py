@@ -52,7 +52,7 @@ import scipy.sparse as sp
 
 from flexlib.checks import count, positive
 
-__all__ = ["MPCSettings", "MPC", "zoh", "condensed_qp", "compensated_joints"]
+__all__ = ["MPCSettings", "MPC", "condensed_qp", "compensated_joints"]
 
 
 @dataclass(frozen=True)
@@ -79,10 +79,10 @@ class MPCSettings:
     disturbance_sigma : float
         Standard deviation per sample of the random walk of a constant joint-torque disturbance ``d`` that the
         Kalman filter estimates beside the state (``x⁺ = A x + B (u + d)``), as a fraction of each joint's limit
-        (>= 0; 0: no disturbance model). The MPC then cancels ``d``: offset-free against a wrong payload or
-        stiffness. Measured on the benchmark: with 0 the soft/stiff truths end 260-360 mm from the target with a
-        2 kg payload (the controller assumes 1 kg) or leave the bounded region with none; with 0.002 all twelve
-        robustness cases stay bounded (median final error 14 mm), at the price of one nominal tip impulse.
+        (>= 0; 0: no disturbance model). The MPC then cancels ``d``, which removes most of the offset a wrong
+        payload or stiffness causes (not all of it: the filter weighs the encoders against the inclinations, which
+        the wrong model cannot both explain). Measured on the benchmark: on the soft truth with 2 kg (the
+        controller assumes 1 kg) the joint move ends 197 mm from the target with 0 and 53 mm with 0.002.
     """
 
     horizon: int = 20
@@ -100,28 +100,6 @@ class MPCSettings:
         if not (math.isfinite(self.disturbance_sigma) and self.disturbance_sigma >= 0):
             raise ValueError(f"disturbance_sigma must be finite and >= 0, got {self.disturbance_sigma!r}")
         count("max_iter", self.max_iter)
-
-
-def zoh(Ac: np.ndarray, Bc: np.ndarray, h: float):
-    """Zero-order-hold discretisation ``(e^{A h}, ∫_0^h e^{A s} ds B)`` by the augmented matrix exponential.
-
-    Parameters
-    ----------
-    Ac, Bc : ndarray
-        Continuous model (nx, nx), (nx, nu).
-    h : float
-        Hold period, s.
-
-    Returns
-    -------
-    tuple of ndarray
-        ``(A, B)``. Beyond the thesis.
-    """
-    nx, nu = Bc.shape
-    E = np.zeros((nx + nu, nx + nu))
-    E[:nx, :nx], E[:nx, nx:] = Ac * h, Bc * h
-    F = sla.expm(E)
-    return F[:nx, :nx], F[:nx, nx:]
 
 
 def condensed_qp(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P: np.ndarray, horizon: int,
@@ -239,7 +217,8 @@ class MPC:
     def __init__(self, design, settings: MPCSettings | None = None):
         import osqp
 
-        from flexlib.control.controllers import bryson_weights, kalman_noise, linearise, measurement_matrix
+        from flexlib.control.controllers import (bryson_weights, dare, estimator_schedule, measurement_matrix,
+                                                 schedule_times)
         from flexlib.control.loop import stable_substeps
 
         if settings is not None and not isinstance(settings, MPCSettings):
@@ -252,42 +231,21 @@ class MPC:
         self.n, self.nx = n, nx
         self.lim = lim = np.asarray(design.limits, dtype=float)
         Q, R = bryson_weights(n, N, lim)
-        QN, RN = kalman_noise(lim)
         self.C = C = measurement_matrix(m)
-        K = ref.t.size
-        t_end = float(ref.t[-1])
-        tj = np.arange(int(math.floor(t_end / st.schedule_s + 1e-9)) + 1) * st.schedule_s
-        if t_end - tj[-1] > 1e-9:
-            tj = np.r_[tj, t_end]
-        kj = np.minimum(np.round(tj / self.Ts).astype(int), K - 1)
-        q_pts = ref.q[kj]
-        q_pts[-1] = ref.q_target
+        tj, q_pts = schedule_times(ref, st.schedule_s)
         # the points: static equilibria of the design arm on the compensated reference
         q_comp = np.array([compensated_joints(m, qj) for qj in q_pts]) if st.compensate else q_pts.copy()
-        pts = []
-        for qj in q_comp:
-            lz = linearise(m, qj)
-            A1, B1 = zoh(lz["Ac"], lz["Bc"], self.Ts)
-            # the estimator's model: state + constant input disturbance d (offset-free), x+ = A x + B (u + d)
-            # (without a disturbance model, d stays zero: the plain filter, zero gain rows for d)
-            if st.disturbance_sigma > 0:
-                Aa = np.block([[A1, B1], [np.zeros((n, nx)), np.eye(n)]])
-                Ca = np.hstack([C, np.zeros((C.shape[0], n))])
-                Qa = sla.block_diag(B1 @ QN @ B1.T, np.diag((st.disturbance_sigma * lim) ** 2))
-            else:
-                Aa, Ca, Qa = A1, C, B1 @ QN @ B1.T
-            Pk = sla.solve_discrete_are(Aa.T, Ca.T, Qa, RN)                  # a-priori covariance
-            Mk = Pk @ Ca.T @ np.linalg.inv(Ca @ Pk @ Ca.T + RN)              # filter gain
-            if st.disturbance_sigma == 0:
-                Mk = np.vstack([Mk, np.zeros((n, C.shape[0]))])
-            cq = condensed_qp(A1, B1, Q, R, sla.solve_discrete_are(A1, B1, Q, R), H, lim)
+        pts = estimator_schedule(design, q_comp, st.disturbance_sigma)
+        Tn = np.tile(np.eye(n), (H, 1))
+        for p in pts:
+            if st.disturbance_sigma == 0:           # no disturbance model: d stays zero (zero gain rows)
+                p["M"] = np.vstack([p["M"], np.zeros((n, C.shape[0]))])
+            A1, B1, x_j, u_j = p["A1"], p["B1"], p["x"], p["u"]
+            cq = condensed_qp(A1, B1, Q, R, dare(A1, B1, Q, R), H, lim)
             sig = 1.0 / float(np.mean(np.diag(cq["H"])))      # objective scale: conditions the solver, same argmin
-            x_j, u_j = np.r_[lz["q_eq"], np.zeros(N)], lz["tau_eq"]
-            Tn = np.tile(np.eye(n), (H, 1))
-            pts.append({"A1": A1, "B1": B1, "M": Mk, "qf": lz["qf_eq"], "u": u_j, "x": x_j,
-                        "H": sig * cq["H"], "WPhi": sig * cq["WPhi"], "W": sig * cq["W"], "SR": sig * cq["SR"],
-                        "c": sig * (cq["WG"] @ np.tile(u_j, H) - cq["W"] @ np.tile(x_j, H)),
-                        "D": sig * (cq["WG"] + cq["SR"]) @ Tn})
+            p.update({"H": sig * cq["H"], "WPhi": sig * cq["WPhi"], "W": sig * cq["W"], "SR": sig * cq["SR"],
+                      "c": sig * (cq["WG"] @ np.tile(u_j, H) - cq["W"] @ np.tile(x_j, H)),
+                      "D": sig * (cq["WG"] + cq["SR"]) @ Tn})
         self.points, self.t_points = pts, tj
         self.Xr, self.Ur = self._reference(q_comp - q_pts, tj, np.array([p["qf"] for p in pts]))
         self._sub = stable_substeps(m, self.Ts, q=pts[-1]["x"][:N])
