@@ -9,7 +9,7 @@ import scipy.linalg as sla
 
 import flexlib as fl
 from flexlib.control import mpc
-from flexlib.control.controllers import bryson_weights, linearise, zoh
+from flexlib.control.linear import bryson_weights, dare, linearise, zoh
 
 B = fl.benchmark
 
@@ -124,8 +124,6 @@ def test_disturbance_estimate_shrinks_a_payload_offset():
 
 def test_doubling_riccati_matches_scipy_and_checks_its_residual(design):
     """The doubling DARE agrees with scipy's QZ solver where that one works (both to round-off, 1e-9 relative)."""
-    from flexlib.control.controllers import dare
-
     lz = linearise(design.model, design.ref.q_target)
     A1, B1 = zoh(lz["Ac"], lz["Bc"], design.Ts)
     Q, R = bryson_weights(3, design.model.N, design.limits)

@@ -5,7 +5,9 @@
 - :mod:`~flexlib.control.redundancy` — Paper E's redundancy resolution and closed-loop inverse kinematics
   (the pseudoinverse family in :mod:`~flexlib.control.pseudoinverse`, Figs. E.3-E.5 in
   :mod:`~flexlib.control.redundancy_plots`);
-- :mod:`~flexlib.control.controllers` — the controllers of the benchmark (PD ... composite);
+- :mod:`~flexlib.control.controllers` — the controllers of the benchmark (PD ... composite, MPC);
+- :mod:`~flexlib.control.linear` — their linear design: linearisation, discretisation, Riccati, scheduled Kalman filter;
+- :mod:`~flexlib.control.mpc` — the gain-scheduled MPC solved by OSQP every sample;
 - :mod:`~flexlib.control.loop` — the sampled-data closed loop on the assumed-modes plant.
 
 Before the layout by role the cascade was the module ``flexlib.control``; its names stay here

@@ -23,7 +23,7 @@ come from stated rules, the same for every task (never tuned per task):
     Discrete LQR on the flexible model linearised about the target equilibrium (``flexlib.amm.analysis.linearize``,
     python-control ``dlqr``), Bryson weights (joint error 0.01 rad, modal 5 mm, rates 0.1 rad/s and 0.05 m/s,
     torque the joint limit), on the filtered estimate of a scheduled steady-state Kalman filter
-    (:func:`estimator_schedule`: the model linearised about its static equilibria every 0.25 s along the reference,
+    (:func:`flexlib.control.linear.estimator_schedule`: the model linearised about its static equilibria every 0.25 s along the reference,
     the point nearest in time in force) from the encoders (q, q̇) and the link inclinations (an IMU-fused
     inclination per link as in Paper D): torque-disturbance 1 % of the limit, sensor noise 1e-5 rad, 1e-3 rad/s,
     1e-3 rad. The elastic reference is the static deflection along the reference. (With one Kalman predictor
@@ -50,6 +50,8 @@ from flexlib.control import _controller_kernels as _ck
 from flexlib import lab
 from flexlib.control.cascade import (CascadeController, DeflectionCompensator, InclinationCompensator, design_cascade,
                                      joint_inertia_range)
+from flexlib.control.linear import (SCHEDULE_S, bryson_weights, estimator_schedule, inclination_matrix, linearise,
+                                   measurement_matrix, schedule_times)
 from flexlib.control.loop import CompiledController
 from flexlib.models.modes import ModeTable
 
@@ -167,28 +169,6 @@ class Design:
 @lru_cache(maxsize=16)
 def _inertia_max(arm) -> np.ndarray:
     return joint_inertia_range(arm)[1]   # with the reflected rotor inertia of lab_drives
-
-
-def inclination_matrix(model) -> np.ndarray:
-    """Linear map q -> absolute inclination of each link's end, ``θ_i = Σ_{j≤i} (q_j + w'_je)`` ((C.7), (D.4)).
-
-    Parameters
-    ----------
-    model : AssumedModesModel
-        Model (its modes' tip slopes φ'_e).
-
-    Returns
-    -------
-    ndarray (n, N)
-        Beyond the thesis.
-    """
-    n, nf = model.n_links, model.n_modes
-    C = np.zeros((n, model.N))
-    for i in range(n):
-        for j in range(i + 1):
-            C[i, j] = 1.0
-            C[i, n + j * nf:n + (j + 1) * nf] = np.asarray(model.modes[j].dphi_e, float)[:nf]
-    return C
 
 
 # ------------------------------------------------------------------------------------------------ PD family
@@ -340,92 +320,6 @@ def _cascade(compensate: bool):
 
 
 # ------------------------------------------------------------------------------------------------ LQR family
-def linearise(model, q_r):
-    """Continuous linearisation of the design model about its static equilibrium at the joint angles ``q_r``.
-
-    The equilibrium is ``q_eq = (q_r, q_f*(q_r))`` with the static deflection of
-    :meth:`~flexlib.models.amm.AssumedModesModel.static_equilibrium`, held by the joint torques
-    ``τ_eq = g(q_eq) + K q_eq`` (rows of the joints). About it ``ẋ = A_c (x - x_eq) + B_c (τ - τ_eq)`` with
-    ``A_c = [[0, I], [-M⁻¹(∂g/∂q + K), -M⁻¹ D]]`` and ``B_c = [0; M⁻¹ S]`` (the linearisation of
-    ``flexlib.models.amm.analysis.linearize``; M holds the model's armature on its joint diagonal, ∂g/∂q by
-    central differences, step 1e-6). Beyond the thesis.
-
-    Parameters
-    ----------
-    model : AssumedModesModel
-        Design model.
-    q_r : array_like (n,)
-        Joint angles, rad.
-
-    Returns
-    -------
-    dict
-        ``Ac`` (2N, 2N), ``Bc`` (2N, n), ``q_eq`` (N,), ``qf_eq`` (N - n,), ``tau_eq`` (n,) N m.
-    """
-    m = model
-    n, N = m.n_links, m.N
-    q_r = np.asarray(q_r, dtype=float)
-    qf_eq = m.static_equilibrium(q_r)
-    q_eq = np.r_[q_r, qf_eq]
-    M = m.mass_matrix(q_eq)
-    dg = np.empty((N, N))
-    for k in range(N):
-        e = np.zeros(N)
-        e[k] = 1e-6
-        dg[:, k] = (m.gravity(q_eq + e) - m.gravity(q_eq - e)) / 2e-6
-    Minv = np.linalg.inv(M)
-    Ac = np.block([[np.zeros((N, N)), np.eye(N)], [-Minv @ (dg + m.stiffness), -Minv @ m.damping]])
-    Bc = np.vstack([np.zeros((N, n)), Minv[:, :n]])
-    tau_eq = m.gravity(q_eq) + m.k_diag * q_eq
-    return {"Ac": Ac, "Bc": Bc, "q_eq": q_eq, "qf_eq": qf_eq, "tau_eq": tau_eq[:n]}
-
-
-def measurement_matrix(model) -> np.ndarray:
-    """``C`` of the benchmark's joint sensor row ``[q, q̇, θ]``: encoders, rates, link-end inclinations (linear).
-
-    Parameters
-    ----------
-    model : AssumedModesModel
-        Design model.
-
-    Returns
-    -------
-    ndarray (3n, 2N)
-        Beyond the thesis.
-    """
-    n, N = model.n_links, model.N
-    return np.vstack([np.hstack([np.eye(N)[:n], np.zeros((n, N))]),
-                      np.hstack([np.zeros((n, N)), np.eye(N)[:n]]),
-                      np.hstack([inclination_matrix(model), np.zeros((n, N))])])
-
-
-#: Kalman design of the benchmark's estimators: torque-disturbance standard deviation as a fraction of the joint
-#: limit, and the standard deviations of the encoder (rad), rate (rad/s) and inclination (rad) measurements
-KALMAN_TORQUE_FRACTION, KALMAN_SIGMAS = 0.01, (1e-5, 1e-3, 1e-3)
-#: process-noise floor of the scheduled filters on every state, relative to the largest torque-noise variance
-KALMAN_STATE_FLOOR = 1e-6
-
-
-def kalman_noise(limits):
-    """Process (torque) and measurement noise covariances ``(Q_N, R_N)`` of the benchmark's Kalman designs.
-
-    Parameters
-    ----------
-    limits : ndarray (n,)
-        Joint torque limits, N m.
-
-    Returns
-    -------
-    tuple of ndarray
-        ``Q_N`` (n, n) N² m², ``R_N`` (3n, 3n). Beyond the thesis.
-    """
-    lim = np.asarray(limits, dtype=float)
-    n = lim.size
-    QN = np.diag((KALMAN_TORQUE_FRACTION * lim) ** 2)
-    RN = np.diag(np.repeat(np.asarray(KALMAN_SIGMAS) ** 2, n))
-    return QN, RN
-
-
 def _linear_design(design: Design):
     """Discrete linearised model about the target and the measurement matrix (cached)."""
     if "lin" in design.cache:
@@ -443,207 +337,6 @@ def _linear_design(design: Design):
            "qf_eq": qf_eq, "Cincl": Cincl}
     design.cache["lin"] = out
     return out
-
-
-#: Bryson scales of the model-based designs (LQR, MPC): joint error (rad), modal coordinate (m), joint rate
-#: (rad/s), modal rate (m/s); the torque scale is the joint limit
-BRYSON_SCALES = (0.01, 0.005, 0.1, 0.05)
-
-
-def bryson_weights(n: int, N: int, limits):
-    """Bryson state and input weights ``Q = diag(1/x_max²)``, ``R = diag(1/τ_max²)`` of the model-based designs.
-
-    Parameters
-    ----------
-    n, N : int
-        Joints and coordinates of the design model.
-    limits : ndarray (n,)
-        Joint torque limits, N m.
-
-    Returns
-    -------
-    tuple of ndarray
-        ``Q`` (2N, 2N), ``R`` (n, n). Beyond the thesis.
-    """
-    sq, sf, sqd, sfd = BRYSON_SCALES
-    wq = np.r_[np.full(n, 1 / sq**2), np.full(N - n, 1 / sf**2)]
-    wv = np.r_[np.full(n, 1 / sqd**2), np.full(N - n, 1 / sfd**2)]
-    return np.diag(np.r_[wq, wv]), np.diag(1 / np.asarray(limits, dtype=float)**2)
-
-
-#: spacing of the linearisation points of the scheduled estimators (and of the MPC) along the reference, s
-SCHEDULE_S = 0.25
-
-
-def zoh(Ac: np.ndarray, Bc: np.ndarray, h: float):
-    """Zero-order-hold discretisation ``(e^{A h}, ∫_0^h e^{A s} ds B)`` by the augmented matrix exponential.
-
-    Parameters
-    ----------
-    Ac, Bc : ndarray
-        Continuous model (nx, nx), (nx, nu).
-    h : float
-        Hold period, s.
-
-    Returns
-    -------
-    tuple of ndarray
-        ``(A, B)``. Beyond the thesis.
-    """
-    import scipy.linalg as sla
-
-    nx, nu = Bc.shape
-    E = np.zeros((nx + nu, nx + nu))
-    E[:nx, :nx], E[:nx, nx:] = Ac * h, Bc * h
-    F = sla.expm(E)
-    return F[:nx, :nx], F[:nx, nx:]
-
-
-def dare(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, *, tol: float = 1e-12,
-         max_iter: int = 80) -> np.ndarray:
-    """Stabilising solution X of the discrete algebraic Riccati equation by the structure-preserving doubling.
-
-    ``X = Aᵀ X A - Aᵀ X B (R + Bᵀ X B)⁻¹ Bᵀ X A + Q``. The doubling iteration (Chu, Fan and Lin 2005)
-    ``A ← A (I + G H)⁻¹ A``, ``G ← G + A (I + G H)⁻¹ G Aᵀ``, ``H ← H + Aᵀ H (I + G H)⁻¹ A`` from ``G = B R⁻¹ Bᵀ``,
-    ``H = Q`` converges quadratically to ``H = X`` when (A, B) is stabilisable and (A, Q) detectable; unlike the
-    QZ-reordering solver of scipy it needs no eigenvalue ordering, which failed on the benchmark's filter pencils
-    (slow modes near the unit circle, a rank-deficient Q and a tiny R) with one BLAS thread. Beyond the thesis.
-
-    Parameters
-    ----------
-    A, B, Q, R : ndarray
-        (nx, nx), (nx, nu), (nx, nx) symmetric PSD, (nu, nu) symmetric PD.
-    tol : float
-        Relative change of H that ends the iteration.
-    max_iter : int
-        Iterations allowed (each squares the closed-loop contraction).
-
-    Returns
-    -------
-    ndarray (nx, nx)
-        X, symmetric.
-
-    Raises
-    ------
-    ValueError
-        Shapes that do not fit, or no convergence (the residual of the equation is named).
-    """
-    A, B, Q, R = (np.asarray(x, dtype=float) for x in (A, B, Q, R))
-    nx = A.shape[0]
-    if A.shape != (nx, nx) or B.shape[0] != nx or Q.shape != (nx, nx) or R.shape != (B.shape[1],) * 2:
-        raise ValueError(f"dare: shapes A {A.shape}, B {B.shape}, Q {Q.shape}, R {R.shape} do not fit")
-    Ak = A.copy()
-    G = B @ np.linalg.solve(R, B.T)
-    G = 0.5 * (G + G.T)
-    H = 0.5 * (Q + Q.T)
-    eye = np.eye(nx)
-    with np.errstate(all="ignore"):              # an unstabilisable pair overflows: reported below
-        for _ in range(max_iter):
-            W = eye + G @ H
-            try:
-                WA = np.linalg.solve(W, Ak)
-                WG = np.linalg.solve(W, G)
-            except np.linalg.LinAlgError:        # singular I + G H: no stabilising solution reached
-                H = np.full_like(H, np.nan)
-                break
-            H_new = H + Ak.T @ H @ WA
-            G = G + Ak @ WG @ Ak.T
-            Ak = Ak @ WA
-            H_new, G = 0.5 * (H_new + H_new.T), 0.5 * (G + G.T)
-            done = not np.all(np.isfinite(H_new)) or np.max(np.abs(H_new - H)) <= tol * np.max(np.abs(H_new))
-            H = H_new
-            if done:
-                break
-        X = H
-        finite = bool(np.all(np.isfinite(X)))
-        if finite:
-            BX = B.T @ X
-            res = A.T @ X @ A - A.T @ X @ B @ np.linalg.solve(R + BX @ B, BX @ A) + Q - X
-        else:
-            res = np.full(1, np.inf)
-    if not finite or np.max(np.abs(res)) > 1e-8 * max(1.0, np.max(np.abs(X))):
-        raise ValueError(f"dare: the doubling did not converge (residual {np.max(np.abs(res)):.3g} against "
-                         f"|X| {np.max(np.abs(X)):.3g}); is (A, B) stabilisable and (A, Q) detectable?")
-    return X
-
-
-def schedule_times(ref, spacing: float = SCHEDULE_S):
-    """Times of the linearisation points along a reference (every ``spacing`` s and the end) and their joints.
-
-    Parameters
-    ----------
-    ref : Reference
-        Sampled reference.
-    spacing : float
-        Spacing, s (> 0).
-
-    Returns
-    -------
-    tuple
-        ``t_j`` (J,) s and ``q_j`` (J, n) rad (the last one the target). Beyond the thesis.
-    """
-    K, t_end = ref.t.size, float(ref.t[-1])
-    Ts = float(ref.t[1] - ref.t[0]) if K > 1 else 1.0
-    tj = np.arange(int(math.floor(t_end / spacing + 1e-9)) + 1) * spacing
-    if t_end - tj[-1] > 1e-9:
-        tj = np.r_[tj, t_end]
-    kj = np.minimum(np.round(tj / Ts).astype(int), K - 1)
-    qj = np.array(ref.q[kj], dtype=float)
-    qj[-1] = ref.q_target
-    return tj, qj
-
-
-def estimator_schedule(design: Design, q_points, disturbance_sigma: float = 0.0) -> list:
-    """Scheduled steady-state Kalman filter of the benchmark's model-based controllers (LQR, composite, MPC).
-
-    At each point the design model is linearised about its static equilibrium (:func:`linearise`) and discretised
-    at the sample period (:func:`zoh`); the filter gain ``M = P Cᵀ (C P Cᵀ + R_N)⁻¹`` comes from the a-priori
-    covariance P of the DARE with the noise of :func:`kalman_noise` and the sensor row ``[q, q̇, θ]``
-    (:func:`measurement_matrix`). With ``disturbance_sigma > 0`` the filter's state holds a constant joint-torque
-    disturbance d beside x (``x⁺ = A x + B (u + d)``, d a random walk of that standard deviation per sample, as a
-    fraction of each limit) and M has 2N + n rows. Beyond the thesis.
-
-    Parameters
-    ----------
-    design : Design
-        Controller knowledge.
-    q_points : array_like (J, n)
-        Joint angles of the points, rad.
-    disturbance_sigma : float
-        Disturbance random walk per sample, fraction of the limit (>= 0).
-
-    Returns
-    -------
-    list of dict
-        Per point: ``A1``, ``B1`` (one-sample model), ``M`` (filter gain), ``x`` (2N,) equilibrium state, ``u``
-        (n,) its torques N m, ``qf`` its static deflection, ``lz`` the continuous linearisation.
-    """
-    import scipy.linalg as sla
-
-    m, n = design.model, design.n
-    nx = 2 * m.N
-    lim = np.asarray(design.limits, dtype=float)
-    QN, RN = kalman_noise(lim)
-    C = measurement_matrix(m)
-    pts = []
-    for qj in np.atleast_2d(np.asarray(q_points, dtype=float)):
-        lz = linearise(m, qj)
-        A1, B1 = zoh(lz["Ac"], lz["Bc"], design.Ts)
-        Qx = B1 @ QN @ B1.T
-        # + a floor of 1e-6 of its largest variance on every state (model error besides the torque noise, which
-        # alone is of rank n)
-        Qx = Qx + np.eye(nx) * (KALMAN_STATE_FLOOR * np.max(np.diag(Qx)))
-        if disturbance_sigma > 0:
-            Aa = np.block([[A1, B1], [np.zeros((n, nx)), np.eye(n)]])
-            Ca = np.hstack([C, np.zeros((C.shape[0], n))])
-            Qa = sla.block_diag(Qx, np.diag((disturbance_sigma * lim) ** 2))
-        else:
-            Aa, Ca, Qa = A1, C, Qx
-        P = dare(Aa.T, Ca.T, Qa, RN)                                   # a-priori covariance
-        M = P @ Ca.T @ np.linalg.inv(Ca @ P @ Ca.T + RN)
-        pts.append({"A1": A1, "B1": B1, "M": M, "x": np.r_[lz["q_eq"], np.zeros(m.N)], "u": lz["tau_eq"],
-                    "qf": lz["qf_eq"], "lz": lz})
-    return pts
 
 
 def _estimator_params(design: Design, spacing: float = SCHEDULE_S):

@@ -15,21 +15,21 @@ motion cannot have.)
 
 **Model.** At schedule points ``t_j = j Δ_s`` (``Δ_s`` = :attr:`MPCSettings.schedule_s`, and the end of the task)
 the design model is linearised about its static equilibrium ``(x_j, u_j)`` on the compensated reference
-(:func:`flexlib.control.controllers.linearise`: gravity, modal stiffness and armature included) and discretised
+(:func:`flexlib.control.linear.linearise`: gravity, modal stiffness and armature included) and discretised
 with a zero-order hold at the sample period: ``x_{i+1} = x_j + A_j (x_i - x_j) + B_j (u_i - u_j)``; the point
 nearest in time is in force. The mode shapes are the design model's, frozen at the target (a stated deviation
 from a mode-table schedule: changing the modes would change what the modal coordinates mean between points).
 
 **Cost and constraints.** ``min Σ_{i=1..H-1} ‖x_i - r_i‖²_Q + ‖x_H - r_H‖²_P + Σ_{i=0..H-1} ‖u_i - u_ref,i‖²_R``
 subject to ``|u_i| ≤ τ_max`` (the drives' limits, Tables 4.2/4.3), with the Bryson weights of the LQR
-(:func:`flexlib.control.controllers.bryson_weights`) and ``P`` the DARE solution of ``(A_j, B_j, Q, R)``: without
+(:func:`flexlib.control.linear.bryson_weights`) and ``P`` the DARE solution of ``(A_j, B_j, Q, R)``: without
 active limits, about the point, the first move is exactly the 1 kHz LQR's whatever the horizon (a test checks
 it); the horizon (:attr:`MPCSettings.horizon` samples) is what the torque limits see ahead. The state is
 condensed out: the QP in the scaled torques ``z = u / τ_max ∈ [-1, 1]^{nH}`` has the dense Hessian of its point
 (refreshed in the solver when the point changes) and a gradient linear in the estimate and the reference.
 
 **Estimate.** A scheduled steady-state Kalman filter on the sensor row ``[q, q̇, θ]`` (encoders, rates and the
-link-end inclinations of Paper D, Eq. (D.4); noise model :func:`flexlib.control.controllers.kalman_noise`):
+link-end inclinations of Paper D, Eq. (D.4); noise model :func:`flexlib.control.linear.kalman_noise`):
 measurement update with the filter gain of the point, then the point's affine prediction with the applied torque
 (or the design model's nonlinear step, :attr:`MPCSettings.nonlinear_prediction`).
 The estimate starts at rest on the start configuration (where the arm is), not on the compensated reference.
@@ -51,6 +51,8 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from flexlib.checks import count, positive
+from flexlib.control.linear import (bryson_weights, dare, estimator_schedule, inclination_matrix, measurement_matrix,
+                                    schedule_times)
 
 __all__ = ["MPCSettings", "MPC", "condensed_qp", "compensated_joints"]
 
@@ -173,8 +175,6 @@ def compensated_joints(model, q_r, *, iterations: int = 3) -> np.ndarray:
     ndarray (n,)
         Compensated joint angles, rad.
     """
-    from flexlib.control.controllers import inclination_matrix
-
     iterations = count("iterations", iterations)
     n, N = model.n_links, model.N
     c_last = inclination_matrix(model)[-1]
@@ -217,8 +217,6 @@ class MPC:
     def __init__(self, design, settings: MPCSettings | None = None):
         import osqp
 
-        from flexlib.control.controllers import (bryson_weights, dare, estimator_schedule, measurement_matrix,
-                                                 schedule_times)
         from flexlib.control.loop import stable_substeps
 
         if settings is not None and not isinstance(settings, MPCSettings):
