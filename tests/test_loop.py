@@ -23,10 +23,11 @@ def test_compiled_loop_equals_the_same_step_called_from_python(case):
     y0 = np.r_[case["run"].q[0], case["run"].qd[0]]
     sensor = loop.JointSensor(m, B.controllers.inclination_matrix(m))
     ctrl.reset()
-    fast = loop.closed_loop(m, ctrl, 0.3, y0, sensor=sensor, torque_limit=case["limits"], substeps=1)
+    sub = case["substeps"]                       # the truth's stiffest coupled mode keeps omega h <= 2
+    fast = loop.closed_loop(m, ctrl, 0.3, y0, sensor=sensor, torque_limit=case["limits"], substeps=sub)
     ctrl.reset()
     slow = loop.closed_loop(m, lambda t, mm: ctrl(t, mm), 0.3, y0, sensor=sensor, torque_limit=case["limits"],
-                            substeps=1)
+                            substeps=sub)
     assert fast.info["compiled"] and not slow.info["compiled"]
     np.testing.assert_array_equal(fast.y, slow.y)
     np.testing.assert_array_equal(fast.info["tau"], slow.info["tau"])

@@ -86,8 +86,8 @@ def test_mpc_on_the_benchmark_reports_solve_times():
     """A nominal case: bounded, within the limits, tip on target; solve-time summary present for the MPC only."""
     r = B.run_case("mpc", "joint_small", 2.0, "D_start")
     assert r["stable"] and r["peak_torque_ratio"] <= 1.0 + 1e-12
-    # the nominal truth is the design model here (an inverse crime the benchmark still commits, issue 18 item 1):
-    # the model-based compensation then removes the static deflection (tens of mm for the PD) almost entirely
+    # the nominal truth differs from the design model by the third mode of each link only, so the model-based
+    # compensation removes the static deflection (tens of mm for the PD) almost entirely
     assert r["final_error_m"] < 2e-3
     assert 0 < r["solve_median_ms"] <= r["solve_p99_ms"] <= r["solve_max_ms"] and math.isfinite(r["solve_max_ms"])
     r_pd = B.run_case("pd", "joint_small", 2.0, "D_start")

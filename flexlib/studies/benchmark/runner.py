@@ -8,9 +8,13 @@ The loop runs at the control period (1 kHz): torque held over the sample, compil
 (:func:`flexlib.control.loop.closed_loop`, the armature version of ``AssumedModesModel.simulate_closed_loop``),
 with the joint torque limits of Tables 4.2/4.3.
 
-Truth variants (robustness, Beyond the thesis): ``"nominal"`` (truth = design), ``"soft"`` / ``"stiff"``: link
-stiffness EI -10 % / +10 %, three modes per link, and the controller designed for the mid payload (1 kg) whatever
-the case's payload is (payload unknown to the controller).
+Truth variants (Beyond the thesis). The truth is never a controller's design model: it has three modes per link
+(the design model two). ``"nominal"``: the case's payload, known to the controller, and the nominal stiffness;
+``"soft"`` / ``"stiff"``: link stiffness EI -10 % / +10 %, and the controller designed for the mid payload (1 kg)
+whatever the case's payload is (payload unknown to the controller). (Until 22 Dec 2026 the nominal truth was the
+design model itself: the model-based controllers were judged on the model they were designed on.) The controllers
+read quantised joint encoders (one motor-encoder count through the gear, :func:`encoder_resolution`), ideal joint
+rates and ideal link-end inclinations, except the compensated cascade, which reads the virtual lab's STIM300 IMUs.
 """
 from __future__ import annotations
 
@@ -25,19 +29,38 @@ from flexlib.control.controllers import CONTROLLERS, Design, inclination_matrix
 from .metrics import METRIC_NAMES, compute_metrics
 from flexlib.checks import count
 from flexlib.control.loop import JointSensor, closed_loop, stable_substeps
-from flexlib.lab import joint_armature, three_link_arm
+from flexlib.lab import joint_armature, lab_drives, three_link_arm
 from flexlib.models.amm import AssumedModesModel
 from .sensors import BenchmarkSensors, case_seed
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
 
-__all__ = ["TRUTHS", "TIMING_COLUMNS", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
+__all__ = ["TRUTHS", "TIMING_COLUMNS", "encoder_resolution", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
 
 #: result columns that are wall-clock measurements: kept in the timing copy, dropped from the tracked tables
 #: (they would make ``make figures`` non-deterministic)
 TIMING_COLUMNS = ("wall_s", "solve_median_ms", "solve_p99_ms", "solve_max_ms")
 
 #: truth variant -> (EI factor, modes in the truth, payload the controller assumes or None for the true one)
-TRUTHS = {"nominal": (1.0, 2, None), "soft": (0.9, 3, 1.0), "stiff": (1.1, 3, 1.0)}
+TRUTHS = {"nominal": (1.0, 3, None), "soft": (0.9, 3, 1.0), "stiff": (1.1, 3, 1.0)}
+
+
+def encoder_resolution(arm) -> np.ndarray:
+    """Link-side step of the joint encoders: one count of the motor encoder through the gear, rad (per joint).
+
+    ``2π / (2^bits N)`` with the motor encoders' resolution of :func:`flexlib.lab.lab_drives` (an assumption, 20 bit)
+    and the gear ratios of Table 4.3. Beyond the thesis.
+
+    Parameters
+    ----------
+    arm : ArmParams
+        Arm (its gear ratios).
+
+    Returns
+    -------
+    ndarray (n,)
+        rad.
+    """
+    return 2 * np.pi / (2.0 ** lab_drives().encoder_bits * np.asarray(arm.gear_ratio, dtype=float))
 
 
 @lru_cache(maxsize=32)
@@ -137,9 +160,9 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     design = Design(arm=arm_design, model=design_model, ref=ref, Ts=Ts, limits=limits,
                     payload_kg=payload if design_payload is None else design_payload)
     ctrl = factory(design)
-    truth_model = design_model if (truth == "nominal") else AssumedModesModel(arm_true, n_modes=n_modes_truth,
-                                                                              armature=joint_armature(arm_true),
-                                                                              q_r0=ref.q_target)
+    # the truth is never the design model: three modes per link (the design has two), its own payload and EI
+    truth_model = AssumedModesModel(arm_true, n_modes=n_modes_truth, armature=joint_armature(arm_true),
+                                    q_r0=ref.q_target)
     N, n = truth_model.N, truth_model.n_links
     y0 = np.zeros(2 * N)
     y0[:n] = q_start
@@ -152,7 +175,8 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
                                   case_seed(getattr(factory, "__name__", str(factory)), task.name, payload,
                                             tuple(np.round(q0, 9)), truth))
     else:
-        sensor = JointSensor(truth_model, Cincl)      # ideal q, q̇, link-end inclinations
+        # quantised encoders, ideal rates and link-end inclinations
+        sensor = JointSensor(truth_model, Cincl, encoder_resolution=encoder_resolution(arm_true))
     feas = _feasibility(design, arm_true, limits)
     ctrl.reset()
     out = {"ref": ref, "truth_model": truth_model, "limits": limits, "feasibility": feas, "controller": ctrl}
