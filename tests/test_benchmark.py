@@ -163,3 +163,21 @@ def test_grid_on_a_real_local_cluster(tmp_path):
     assert dist[cols].equals(sync[cols])
     again = B.run_grid(scheduler="synchronous", name="g2", **kw)
     assert again.attrs["n_cached"] == 2
+
+
+def test_truth_variants_change_what_they_say():
+    """The perturbed truths of the robustness grid: payload off the assumed one, damping scaled, one sample of delay."""
+    nominal = B.simulate_case("pd", "joint_small", 1.0, "D_start")
+    heavy = B.simulate_case("pd", "joint_small", 1.0, "D_start", truth="payload_+1kg")
+    assert heavy["truth_model"].arm.payload_kg == pytest.approx(2.0)
+    assert heavy["controller"].d.payload_kg == pytest.approx(1.0)               # the controller assumes 1 kg
+    light = B.simulate_case("pd", "joint_small", 0.0, "D_start", truth="payload_-1kg")
+    assert light["truth_model"].arm.payload_kg == 0.0                            # clipped at zero
+    damp = B.simulate_case("pd", "joint_small", 1.0, "D_start", truth="damping_x2")
+    assert np.allclose(np.ravel(damp["truth_model"].arm.damping_ratio),
+                       2 * np.ravel(nominal["truth_model"].arm.damping_ratio))
+    late = B.simulate_case("pd", "joint_small", 1.0, "D_start", truth="delay_+1")
+    tau, req = late["run"].info["tau"], late["run"].info["tau_requested"]
+    lim = late["limits"]
+    np.testing.assert_array_equal(tau[1:], np.clip(req[:-1], -lim, lim))       # applied one sample late
+    assert all(B.TRUTHS[t].n_modes == 3 for t in B.TRUTHS)                        # never the 2-mode design model

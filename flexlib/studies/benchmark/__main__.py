@@ -30,7 +30,7 @@ def main(argv=None) -> int:
     import flexlib as fl
     from flexlib.workbook.sweep import save_results
 
-    from .report import FULL_GRID, ROBUST_GRID, TABLE_NAME, figures, results_path
+    from .report import FULL_GRID, ROBUST_GRID, ROBUST_TABLE_NAME, TABLE_NAME, figures, results_path
     from .runner import TIMING_COLUMNS, run_grid
 
     ap = argparse.ArgumentParser(prog="python -m flexlib.studies.benchmark", description=__doc__)
@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     if not args.no_robustness:
         rb = run_grid(**ROBUST_GRID, scheduler=args.scheduler, n_workers=args.workers, name="benchmark_robust")
         save_results(rb, build / "robustness.parquet")
-        fl.save_table(rb.drop(columns=list(TIMING_COLUMNS), errors="ignore"), "A.benchmark_robustness")
+        fl.save_table(rb.drop(columns=list(TIMING_COLUMNS), errors="ignore"), ROBUST_TABLE_NAME)
     # the figures from the table as written (rounded), as the A notebook draws them: the same files either way
     import pandas as pd
 

@@ -13,10 +13,10 @@ from flexlib.checks import count
 from flexlib.config import fast_mode
 from flexlib.workbook.plotting import figure_path, use_style
 
-from .runner import TIMING_COLUMNS, run_grid, simulate_case
+from .runner import TIMING_COLUMNS, TRUTHS, run_grid, simulate_case
 
-__all__ = ["FULL_GRID", "FAST_GRID", "ROBUST_GRID", "TABLE_NAME", "results_path", "notebook_grid", "figures",
-           "best_and_worst", "summary", "unstable_cases"]
+__all__ = ["FULL_GRID", "FAST_GRID", "ROBUST_GRID", "TABLE_NAME", "ROBUST_TABLE_NAME", "results_path",
+           "robustness_path", "notebook_grid", "figures", "best_and_worst", "summary", "unstable_cases"]
 
 FULL_GRID = {"controllers": ["pd", "cascade", "cascade_comp", "zv", "zvd", "ct", "lqr", "composite", "mpc"],
              "tasks": ["joint_large", "cart_short", "tip_impulse", "circle"],
@@ -27,8 +27,9 @@ FAST_GRID = {"controllers": ["pd", "cascade", "cascade_comp", "zv", "ct", "lqr"]
              "payloads": [2.0],
              "configs": ["D_start"]}
 ROBUST_GRID = {"controllers": FULL_GRID["controllers"], "tasks": ["joint_large"], "payloads": [0.0, 1.0, 2.0],
-               "configs": ["D_start"], "truth": ["soft", "stiff"]}
+               "configs": ["D_start"], "truth": [t for t in TRUTHS if t != "nominal"]}
 TABLE_NAME = "A.benchmark_results"
+ROBUST_TABLE_NAME = "A.benchmark_robustness"
 
 HEAT_METRICS = ("final_error_m", "residual_rms_m", "vibration_settling_s", "tracking_rms_m", "peak_torque_ratio",
                 "energy_j")
@@ -43,6 +44,17 @@ def results_path():
         Beyond the thesis.
     """
     return figure_path(TABLE_NAME, kind="table", suffix=".csv")
+
+
+def robustness_path():
+    """Path of the robustness table (``figures/A/table_A.benchmark_robustness.csv``, written by ``make benchmark``).
+
+    Returns
+    -------
+    Path
+        Beyond the thesis.
+    """
+    return figure_path(ROBUST_TABLE_NAME, kind="table", suffix=".csv")
 
 
 def notebook_grid(fast=None):

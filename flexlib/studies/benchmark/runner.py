@@ -8,13 +8,17 @@ The loop runs at the control period (1 kHz): torque held over the sample, compil
 (:func:`flexlib.control.loop.closed_loop`, the armature version of ``AssumedModesModel.simulate_closed_loop``),
 with the joint torque limits of Tables 4.2/4.3.
 
-Truth variants (Beyond the thesis). The truth is never a controller's design model: it has three modes per link
-(the design model two). ``"nominal"``: the case's payload, known to the controller, and the nominal stiffness;
-``"soft"`` / ``"stiff"``: link stiffness EI -10 % / +10 %, and the controller designed for the mid payload (1 kg)
-whatever the case's payload is (payload unknown to the controller). (Until 22 Dec 2026 the nominal truth was the
-design model itself: the model-based controllers were judged on the model they were designed on.) The controllers
-read quantised joint encoders (one motor-encoder count through the gear, :func:`encoder_resolution`), ideal joint
-rates and ideal link-end inclinations, except the compensated cascade, which reads the virtual lab's STIM300 IMUs.
+Truth variants (Beyond the thesis, :data:`TRUTHS`). The truth is never a controller's design model: it has three
+modes per link (the design model two). ``"nominal"``: the case's payload, known to the controller, and the nominal
+stiffness and damping. The robustness grid's perturbed truths: ``"soft"`` / ``"stiff"`` (EI -10 % / +10 % and the
+controller designed for the mid payload, 1 kg, whatever the case's payload is), ``"ei_-20%"`` / ``"ei_+20%"``,
+``"payload_-1kg"`` / ``"payload_+1kg"`` (the true payload off the assumed one, clipped at 0 kg),
+``"damping_x0.5"`` / ``"damping_x2"`` (modal damping ratios) and ``"delay_+1"`` (one extra sample between the
+controller and the drives). (Until 22 Dec 2026 the nominal truth was the design model itself: the model-based
+controllers were judged on the model they were designed on.) The controllers read quantised joint encoders (one
+motor-encoder count through the gear, :func:`encoder_resolution`), ideal joint rates and ideal link-end
+inclinations, except the compensated cascade, which reads the virtual lab's STIM300 IMUs. Sensor noise is not a
+variant yet: the joint sensor is noise-free.
 """
 from __future__ import annotations
 
@@ -22,6 +26,7 @@ import dataclasses
 import math
 import time
 from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,14 +39,46 @@ from flexlib.models.amm import AssumedModesModel
 from .sensors import BenchmarkSensors, case_seed
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
 
-__all__ = ["TRUTHS", "TIMING_COLUMNS", "encoder_resolution", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
+__all__ = ["TRUTHS", "Truth", "TIMING_COLUMNS", "encoder_resolution", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
 
 #: result columns that are wall-clock measurements: kept in the timing copy, dropped from the tracked tables
 #: (they would make ``make figures`` non-deterministic)
 TIMING_COLUMNS = ("wall_s", "solve_median_ms", "solve_p99_ms", "solve_max_ms")
 
-#: truth variant -> (EI factor, modes in the truth, payload the controller assumes or None for the true one)
-TRUTHS = {"nominal": (1.0, 3, None), "soft": (0.9, 3, 1.0), "stiff": (1.1, 3, 1.0)}
+class Truth(NamedTuple):
+    """A truth variant of the benchmark: how the simulated arm differs from what the controller knows.
+
+    Attributes
+    ----------
+    ei_factor : float
+        Factor on every link's EI.
+    n_modes : int
+        Modes per link in the truth (the design model has two).
+    design_payload : float or None
+        Payload the controller assumes, kg (None: the case's payload).
+    payload_offset : float
+        True payload minus the case's payload, kg (the true payload is clipped at 0).
+    damping_factor : float
+        Factor on every modal damping ratio of the truth.
+    delay : int
+        Extra samples of delay between the controller and the drives.
+    """
+
+    ei_factor: float = 1.0
+    n_modes: int = 3
+    design_payload: float | None = None
+    payload_offset: float = 0.0
+    damping_factor: float = 1.0
+    delay: int = 0
+
+
+#: truth variants (Beyond the thesis): the nominal truth and the perturbed ones of the robustness grid
+TRUTHS = {"nominal": Truth(),
+          "soft": Truth(ei_factor=0.9, design_payload=1.0), "stiff": Truth(ei_factor=1.1, design_payload=1.0),
+          "ei_-20%": Truth(ei_factor=0.8), "ei_+20%": Truth(ei_factor=1.2),
+          "payload_-1kg": Truth(payload_offset=-1.0), "payload_+1kg": Truth(payload_offset=1.0),
+          "damping_x0.5": Truth(damping_factor=0.5), "damping_x2": Truth(damping_factor=2.0),
+          "delay_+1": Truth(delay=1)}
 
 
 def encoder_resolution(arm) -> np.ndarray:
@@ -63,8 +100,8 @@ def encoder_resolution(arm) -> np.ndarray:
     return 2 * np.pi / (2.0 ** lab_drives().encoder_bits * np.asarray(arm.gear_ratio, dtype=float))
 
 
-@lru_cache(maxsize=32)
-def lab_arm(payload_kg: float, ei_factor: float = 1.0):
+@lru_cache(maxsize=64)
+def lab_arm(payload_kg: float, ei_factor: float = 1.0, damping_factor: float = 1.0):
     """The lab arm (Tables 4.1-4.3, C.1, C.2) with payload and scaled EI (the rotor inertia: :mod:`.plant`).
 
     Parameters
@@ -73,6 +110,8 @@ def lab_arm(payload_kg: float, ei_factor: float = 1.0):
         Payload at the tip, kg (>= 0).
     ei_factor : float
         Factor on every link's flexural rigidity EI (> 0).
+    damping_factor : float
+        Factor on every modal damping ratio (> 0).
 
     Returns
     -------
@@ -80,7 +119,9 @@ def lab_arm(payload_kg: float, ei_factor: float = 1.0):
         Beyond the thesis.
     """
     arm = three_link_arm(payload_kg=float(payload_kg))
-    return dataclasses.replace(arm, EI=tuple(float(e * ei_factor) for e in arm.EI))
+    return dataclasses.replace(arm, EI=tuple(float(e * ei_factor) for e in arm.EI),
+                               damping_ratio=tuple(tuple(float(z * damping_factor) for z in link)
+                                                   for link in arm.damping_ratio))
 
 
 def _resolve(controller, task, payload_kg, config):
@@ -149,13 +190,14 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     substep_factor = count("substep_factor", substep_factor)
     if truth not in TRUTHS:
         raise ValueError(f"truth must be one of {sorted(TRUTHS)}, got {truth!r}")
-    ei, n_modes_truth, design_payload = TRUTHS[truth]
-    arm_true = lab_arm(payload, ei)
+    tv = TRUTHS[truth]
+    n_modes_truth, design_payload = tv.n_modes, tv.design_payload
+    arm_true = lab_arm(max(0.0, payload + tv.payload_offset), tv.ei_factor, tv.damping_factor)
     lengths = arm_true.length
     q_start = task.start(q0, lengths)
     ref = task.reference(q_start, lengths, Ts)           # raises ValueError outside the workspace
     limits = torque_limits(arm_true)
-    arm_design = lab_arm(payload if design_payload is None else design_payload, 1.0)
+    arm_design = lab_arm(payload if design_payload is None else design_payload)
     design_model = AssumedModesModel(arm_design, n_modes=2, q_r0=ref.q_target, armature=joint_armature(arm_design))
     design = Design(arm=arm_design, model=design_model, ref=ref, Ts=Ts, limits=limits,
                     payload_kg=payload if design_payload is None else design_payload)
@@ -187,7 +229,8 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     try:
         with np.errstate(all="ignore"):
             run = closed_loop(truth_model, ctrl, task.duration_s, y0, Ts=Ts, sensor=sensor,
-                              torque_limit=limits, substeps=substeps)
+                              torque_limit=limits, substeps=substeps, delay=tv.delay,
+                              tau0=design.rigid(q_start, np.zeros(n))[2] if tv.delay else None)
     except FloatingPointError as exc:
         out.update(run=None, stable=False, reason=str(exc), tip=None)
         return out
