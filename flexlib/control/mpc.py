@@ -271,7 +271,7 @@ class MPC:
         ``M q̈ + c + g`` (Eq. (C.60), armature included) along that state. Evaluated every ``every`` samples with
         the compiled ``mcg`` kernel and interpolated.
         """
-        d, m, ref = self.d, self.d.model, self.d.ref
+        m, ref = self.d.model, self.d.ref
         n, N, K, Ts = self.n, m.N, ref.t.size, self.Ts
         dq = np.stack([np.interp(ref.t, tj, dq_pts[:, i]) for i in range(n)], axis=1)
         self.q_offset = dq                                              # compensation along the reference, rad
@@ -299,7 +299,6 @@ class MPC:
         Xr = np.vstack([Xr, np.repeat(Xr[-1:], pad, axis=0)])
         Xr[K:, N:] = 0.0
         Ur = np.vstack([Ur, np.repeat(Ur[-1:], pad, axis=0)])
-        _ = d
         return Xr, Ur
 
     def _px(self, j: int) -> np.ndarray:
