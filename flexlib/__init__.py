@@ -27,9 +27,10 @@ from ._lazy import lazy_submodules
 from .config import FAST, fast_mode
 from .workbook.plotting import save_table, savefig, use_style
 from .workbook.scorecard import Scorecard
+from .workbook.claims import Claims
 
 __version__ = "0.1.0"
-__all__ = ["FAST", "fast_mode", "savefig", "save_table", "use_style", "Scorecard", "__version__", "ALIASES"]
+__all__ = ["FAST", "fast_mode", "savefig", "save_table", "use_style", "Scorecard", "Claims", "__version__", "ALIASES"]
 
 #: short (pre-layout) name -> module under the role subpackages; the longest matching prefix wins.
 ALIASES = {
@@ -41,8 +42,8 @@ ALIASES = {
     "benchmark": "studies.benchmark", "benchmark.controllers": "control.controllers",
     "benchmark.plant": "control.loop",
     "review": "studies.review", "comparison": "studies.comparison",
-    "scorecard": "workbook.scorecard", "tables": "workbook.tables", "datasets": "workbook.datasets",
-    "sweep": "workbook.sweep", "plotting": "workbook.plotting", "readout": "workbook.readout",
+    "scorecard": "workbook.scorecard", "claims": "workbook.claims", "tables": "workbook.tables",
+    "datasets": "workbook.datasets", "sweep": "workbook.sweep", "plotting": "workbook.plotting", "readout": "workbook.readout",
     "explorer": "workbook.arm_explorer", "deflection": "workbook.deflection_explorer",
 }
 

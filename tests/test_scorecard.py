@@ -190,12 +190,12 @@ def test_aggregate_table_has_one_column_per_status_and_lists_open_rows_first(tmp
     sc.add("c-match", "1.0", 1.0, "-")
     sc.save(tmp_path / "C")
     readme = tmp_path / "README.md"
-    readme.write_text("x\n<!-- scorecard:start -->\nold\n<!-- scorecard:end -->\ny\n")
+    readme.write_text("x\n<!-- scorecard:start -->\nstale-block\n<!-- scorecard:end -->\ny\n")
     text = aggregate(tmp_path, readme=readme).read_text()
     table = readme.read_text()
-    assert "| paper | rows | match | fitted | constructed | explained | open | mismatch |" in table
-    assert "| B | 6 | 1 | 1 | 1 | 1 | 2 | 0 |" in table and "| C | 2 | 1 | 0 | 0 | 0 | 1 | 0 |" in table
-    assert "old" not in table
+    assert "| paper | rows | match | fitted | constructed | explained | open | mismatch | claims |" in table
+    assert "| B | 6 | 1 | 1 | 1 | 1 | 2 | 0 | 0 |" in table and "| C | 2 | 1 | 0 | 0 | 0 | 1 | 0 | 0 |" in table
+    assert "stale-block" not in table
     open_at = text.index("## Open deviations")
     assert open_at < text.index("## Paper B") < text.index("## Paper C")
     open_section = text[open_at:text.index("## Paper B")]
@@ -209,3 +209,29 @@ def test_aggregate_refuses_an_unknown_status(tmp_path):
     (tmp_path / "B" / "scorecard.csv").write_text(",".join(scm.COLUMNS) + "\nB,a,1,1,-,0.5,great,,,,\n")
     with pytest.raises(ValueError, match="unknown status"):
         aggregate(tmp_path)
+
+
+def test_claims_verdict_is_computed_from_the_checks_and_aggregated(tmp_path):
+    from flexlib.workbook.claims import Claims, read_claims
+    full_card().save(tmp_path / "B")
+    cl = Claims("B")
+    assert cl.add("shrinks", "Fig. B.1", "4 mm -> 1 mm", {"after < before": 1 < 4}) == "holds"
+    assert cl.add("both", "Fig. B.2", "a 1, b 3", {"a < 2": True, "b < 2": np.bool_(False)}, why="b misses") \
+        == "holds partly"
+    assert cl.add("never", "Fig. B.3", "c 5", {"c < 2": False}, why="c is 5") == "fails"
+    assert cl.add("untested", "Sec. B.4", "no data", why="no recording is public") == "not testable here"
+    with pytest.raises(ValueError, match="needs `why`"):
+        cl.add("no reason", "Fig. B.5", "d 5", {"d < 2": False})
+    with pytest.raises(ValueError, match="computed boolean"):
+        cl.add("typed", "Fig. B.6", "e", {"e": "True"})
+    with pytest.raises(ValueError, match="twice"):
+        cl.add("shrinks", "Fig. B.1", "again", {"x": True})
+    rows = read_claims(cl.save(tmp_path / "B"))
+    assert [r["verdict"] for r in rows] == ["holds", "holds partly", "fails", "not testable here"]
+    assert rows[1]["checks"] == "a < 2: True; b < 2: False"
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- scorecard:start -->\n<!-- scorecard:end -->\n")
+    text = aggregate(tmp_path, readme=readme).read_text()
+    assert "| B | 6 | 1 | 1 | 1 | 1 | 2 | 0 | 4 | 1 | 1 | 1 | 1 |" in readme.read_text()
+    weak = text[text.index("## Claims that fail"):text.index("## Open deviations")]
+    assert weak.index("never") < weak.index("both") and "shrinks" not in weak and "untested" not in weak
