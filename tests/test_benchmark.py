@@ -181,3 +181,49 @@ def test_truth_variants_change_what_they_say():
     lim = late["limits"]
     np.testing.assert_array_equal(tau[1:], np.clip(req[:-1], -lim, lim))       # applied one sample late
     assert all(B.TRUTHS[t].n_modes == 3 for t in B.TRUTHS)                        # never the 2-mode design model
+
+
+def test_sensors_are_the_virtual_labs_and_noise_x3_scales_the_imu_errors():
+    """Every controller reads quantised encoders and rates from encoder differences; noise_x3 triples the IMU errors."""
+    nominal = B.simulate_case("pd", "joint_small", 1.0, "D_start")
+    run = nominal["run"]
+    n = 3
+    res = B.runner.encoder_resolution(nominal["truth_model"].arm)
+    q_meas, qd_meas = run.info["meas"][:, :n], run.info["meas"][:, n:2 * n]
+    steps = q_meas / res
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-6)              # whole encoder counts
+    np.testing.assert_allclose(qd_meas[1:], np.diff(q_meas, axis=0) / 1e-3, rtol=1e-12, atol=1e-9)
+    assert np.max(np.abs(q_meas - run.q[:, :n])) <= 0.5 * np.max(res) * (1 + 1e-9)
+    assert B.TRUTHS["noise_x3"].noise_factor == 3.0
+    from flexlib.virtual_lab.paper_d_sensors import SensorSuite
+    m = nominal["truth_model"]
+    a = SensorSuite(m, 10, 1e-3, 7)
+    b = SensorSuite(m, 10, 1e-3, 7, noise_scale=3.0)
+    np.testing.assert_allclose(b.acc_white, 3 * a.acc_white)
+    np.testing.assert_allclose(b.gyr_bias, 3 * a.gyr_bias)
+    np.testing.assert_array_equal(b.trk_white, a.trk_white)                     # the tracker is not an IMU
+    with pytest.raises(ValueError, match="noise_scale"):
+        SensorSuite(m, 10, 1e-3, 7, noise_scale=-1.0)
+
+
+def test_circle_runs_once_per_distinct_start():
+    """The circle starts on its path whatever the configuration (only the elbow sign matters): one run, not four."""
+    from flexlib.studies.benchmark.runner import distinct_configs
+    configs = list(B.CONFIGS)
+    assert distinct_configs("circle", configs) == ["D_start"]
+    assert distinct_configs("joint_large", configs) == configs
+    a = B.simulate_case("pd", "circle", 1.0, "D_start")["run"].q
+    b = B.simulate_case("pd", "circle", 1.0, "folded")["run"].q
+    np.testing.assert_array_equal(a, b)                                          # the duplicate the grid skips
+
+
+def test_composite_design_rule_keeps_its_linearised_loop_stable():
+    """The composite's slow bandwidth is the first of 1, 0.5, 0.25 Hz with a stable linearised loop (2 kg: 0.5 Hz)."""
+    from flexlib.control.controllers import composite_stability
+    from flexlib.studies.benchmark.runner import case_design
+    light = composite_stability(case_design("joint_large", 0.0, "D_start"))
+    heavy = composite_stability(case_design("joint_large", 2.0, "D_start"))
+    assert light["slow_hz"] == 1.0 and light["rho_composite"] < 1.0
+    assert heavy["rho_composite_1hz"] > 1.0                                       # 1 Hz: unstable with 2 kg
+    assert heavy["slow_hz"] == 0.5 and heavy["rho_composite"] < 1.0
+    assert heavy["rho_fast"] < 1.0 and heavy["rho_slow"] < 1.0                    # each part alone is stable

@@ -1,7 +1,8 @@
 """Compiled sample steps of the benchmark controllers (numba; the only implementation of their control laws).
 
 Each step has the signature of :class:`flexlib.control.loop.Step`, ``fn(k, m, P, S, tau, log)``: sample index k,
-measurement row m = ``[q (n), q̇ (n), θ (n)]`` (encoders, rates, link-end inclinations), parameters P (a tuple),
+measurement row m = ``[q (n), q̇ (n), θ (n)]`` (encoders, encoder-difference rates, link-end inclinations; the
+Kalman filters read q and θ), parameters P (a tuple),
 state S, torques out. The laws are documented in :mod:`flexlib.control.controllers`; the model-based ones evaluate
 the design model's rigid M, c, g with its compiled ``mcg_w`` kernel (:func:`model_steps`, one set per model size).
 """
@@ -28,17 +29,18 @@ def pd_step(k, m, P, S, tau, log):
 def _filter(k, m, Pe, xh):
     """Measurement update of the scheduled Kalman filter: ``x̂_f = x̂ + M_j (y - C x̂)`` into ``Pe``'s scratch.
 
-    ``Pe = (C, Ms, As, Bs, Xs, Us, jk, ybuf, xf)``: measurement matrix, per-point filter gains, one-sample models,
-    equilibria and their torques, the point of every sample, scratch. Returns the point j in force.
+    ``Pe = (C, Ms, As, Bs, Xs, Us, jk, ybuf, xf, rows)``: measurement matrix, per-point filter gains, one-sample
+    models, equilibria and their torques, the point of every sample, scratch, and the indices in the measurement
+    row that C's rows read. Returns the point j in force.
     """
-    C, Ms, As, Bs, Xs, Us, jk, ybuf, xf = Pe
+    C, Ms, As, Bs, Xs, Us, jk, ybuf, xf, rows = Pe
     nx, ny = C.shape[1], C.shape[0]
     j = jk[min(k, jk.size - 1)]
     for r in range(ny):
         s = 0.0
         for i in range(nx):
             s += C[r, i] * xh[i]
-        ybuf[r] = m[r] - s
+        ybuf[r] = m[rows[r]] - s
     for i in range(nx):
         s = 0.0
         for r in range(ny):
@@ -50,7 +52,7 @@ def _filter(k, m, Pe, xh):
 @numba.njit(cache=True)
 def _predict(j, Pe, u, xh):
     """Prediction with the point's affine model: ``x̂ ← x_j + A_j (x̂_f - x_j) + B_j (u - u_j)``."""
-    C, Ms, As, Bs, Xs, Us, jk, ybuf, xf = Pe
+    C, Ms, As, Bs, Xs, Us, jk, ybuf, xf, rows = Pe
     nx, n = Bs.shape[1], Bs.shape[2]
     for i in range(nx):
         s = Xs[j, i]
@@ -127,7 +129,8 @@ def model_steps(kern):
             s = 0.0
             for j in range(nf):
                 s += Kf[i, j] * (xf[f[j]] - xf_ref[kr, j])
-            tau[i] = min(max(tau[i] - s, -lim[i]), lim[i])
+            room = max(lim[i] - abs(tau[i]), 0.0)          # the slow part first: the fast part gets what is left
+            tau[i] = min(max(tau[i] + min(max(-s, -room), room), -lim[i]), lim[i])
         _predict(jp, Pe, tau, S)
 
     return ct_step, composite_step

@@ -21,22 +21,27 @@ come from stated rules, the same for every task (never tuned per task):
     ``K_p = ω²``, ``K_d = 2ζω``, ω = 2π · 1 Hz, ζ = 0.9.
 ``lqr``
     Discrete LQR on the flexible model linearised about the target equilibrium (``flexlib.amm.analysis.linearize``,
-    python-control ``dlqr``), Bryson weights (joint error 0.01 rad, modal 5 mm, rates 0.1 rad/s and 0.05 m/s,
-    torque the joint limit), on the filtered estimate of a scheduled steady-state Kalman filter
-    (:func:`flexlib.control.linear.estimator_schedule`: the model linearised about its static equilibria every 0.25 s along the reference,
-    the point nearest in time in force) from the encoders (q, q̇) and the link inclinations (an IMU-fused
-    inclination per link as in Paper D): torque-disturbance 1 % of the limit, sensor noise 1e-5 rad, 1e-3 rad/s,
-    1e-3 rad. The elastic reference is the static deflection along the reference. (With one Kalman predictor
-    linearised at the target, as before 22 Dec 2026, the loop left the bounded region on the 2 m/s circle: the same
-    gain on the true state stayed bounded, so the predictor was at fault.)
+    python-control ``dlqr``), Bryson weights (joint error 0.01 rad, modal 5 mm, rates 0.1 rad/s and 0.05 m/s, torque
+    the joint limit), on the filtered estimate of a scheduled steady-state Kalman filter
+    (:func:`flexlib.control.linear.estimator_schedule`: the model linearised about its static equilibria every 0.25
+    s along the reference, the point nearest in time in force) from the encoders q and the link-end inclinations θ
+    (ideal: :mod:`flexlib.studies.benchmark.sensors`), not the encoder-difference rates: torque-disturbance 1 % of
+    the limit, sensor noise 1e-5 rad and 1e-3 rad. The elastic reference is the static deflection along the
+    reference. (With one Kalman predictor linearised at the target, as before 22 Dec 2026, the loop left the bounded
+    region on the 2 m/s circle: the same gain on the true state stayed bounded, so the predictor was at fault.)
 ``composite``
-    Singular-perturbation composite control (Siciliano & Book 1988): slow part the rigid computed torque ``ct``, fast
-    part a discrete LQR on the flexible (boundary-layer) subsystem of the linearised model, acting on the modal
+    Singular-perturbation composite control (Siciliano & Book 1988): slow part the rigid computed torque ``ct``,
+    fast part a discrete LQR on the flexible (boundary-layer) subsystem of the linearised model, acting on the modal
     state estimated by the same scheduled Kalman filter (its deviation from the static deflection along the
-    reference). Uses the flexible model (Beyond the thesis).
+    reference). The slow bandwidth is the first of 1, 0.5, 0.25 Hz whose linearised composite loop is stable
+    (:func:`composite_stability`: with 1 Hz the loaded designs are unstable). The slow part has priority at the
+    torque limit: the fast part gets only the torque the slow part leaves (plain clipping of the sum left the arm
+    2.6 m off after the 0 kg tip impulse from ``horizontal``, saturated on 2508 of 3000 samples). Uses the flexible
+    model (Beyond the thesis).
 
-The measurement is a mapping with ``"q"``, ``"qd"`` (joint encoders and rates) and ``"incl"`` (absolute
-inclination of every link's end, rad: the quantity the IMU fusion of Paper D estimates; ideal sensor).
+The measurement is a mapping with ``"q"``, ``"qd"`` (joint encoders and their difference over the sample) and
+``"incl"`` (absolute inclination of every link's end, rad: the quantity the IMU fusion of Paper D estimates; an
+ideal sensor), plus the raw IMU channels for the compensated cascade (:mod:`flexlib.studies.benchmark.sensors`).
 """
 from __future__ import annotations
 
@@ -51,11 +56,12 @@ from flexlib import lab
 from flexlib.control.cascade import (CascadeController, DeflectionCompensator, InclinationCompensator, design_cascade,
                                      joint_inertia_range)
 from flexlib.control.linear import (SCHEDULE_S, bryson_weights, estimator_schedule, inclination_matrix, linearise,
-                                   measurement_matrix, schedule_times)
+                                   measurement_matrix, measurement_rows, schedule_times)
 from flexlib.control.loop import CompiledController
 from flexlib.models.modes import ModeTable
 
-__all__ = ["Design", "CONTROLLERS", "inclination_matrix", "shaper_impulses", "InclinationCompensator"]
+__all__ = ["Design", "CONTROLLERS", "inclination_matrix", "shaper_impulses", "InclinationCompensator",
+           "composite_stability"]
 
 PD_BANDWIDTH_HZ = 1.0
 PD_DAMPING = 0.9
@@ -349,7 +355,8 @@ def _estimator_params(design: Design, spacing: float = SCHEDULE_S):
     C = measurement_matrix(design.model)
     Pe = (c(C), c(np.array([p["M"] for p in pts])), c(np.array([p["A1"] for p in pts])),
           c(np.array([p["B1"] for p in pts])), c(np.array([p["x"] for p in pts])),
-          c(np.array([p["u"] for p in pts])), c(jk), np.empty(C.shape[0]), np.empty(C.shape[1]))
+          c(np.array([p["u"] for p in pts])), c(jk), np.empty(C.shape[0]), np.empty(C.shape[1]),
+          measurement_rows(design.n))
     x0 = pts[0]["x"].copy()                          # at rest on the start, its static deflection
     x0[:design.n] = design.ref.q[0]
     _ = K
@@ -408,18 +415,11 @@ class Composite(_Base):
 
     def __init__(self, design: Design):
         super().__init__(design)
-        import control
-
-        self.lin = lin = _linear_design(design)
-        n, N = design.n, design.model.N
-        w = 2 * np.pi * PD_BANDWIDTH_HZ
-        self.kp, self.kd = w**2, 2 * PD_DAMPING * w
-        f = np.r_[np.arange(n, N), np.arange(N + n, 2 * N)]
-        Af, Bf = lin["A"][np.ix_(f, f)], lin["B"][f]
-        m = N - n
-        Qf = np.diag(np.r_[np.full(m, 1 / 0.005**2), np.full(m, 1 / 0.05**2)])
-        Kf, _, _ = control.dlqr(Af, Bf, Qf, np.diag(1 / design.limits**2))
-        self.Kf, self.f = np.asarray(Kf), f
+        n = design.n
+        self.stability = composite_stability(design)
+        g = _composite_gains(design, self.stability["slow_hz"])
+        self.kp, self.kd, self.Kf, self.f = g["kp"], g["kd"], g["Kf"], g["f"]
+        f = self.f
         Pe, x0, tj, pts = _estimator_params(design)
         # the fast part acts on the elastic deviation from the quasi-static deflection along the reference
         xf_ref = _quasi_static_reference(design, tj, pts)[:, f]
@@ -427,6 +427,91 @@ class Composite(_Base):
         self._set_step(_ck.model_steps(design.model.kernels)[1],
                        (_ct_params(design, self.kp, self.kd), Pe, c(self.Kf), c(f, dtype=np.int64), c(xf_ref),
                         c(design.limits, dtype=float)), x0, n, inputs={"q": 0, "qd": n, "incl": 2 * n})
+
+
+#: slow-part bandwidths the composite tries, first to last: the first whose linearised loop is stable is kept
+COMPOSITE_SLOW_HZ = (1.0, 0.5, 0.25)
+#: Bryson scales of the composite's fast LQR: modal coordinate (m) and modal rate (m/s)
+COMPOSITE_FAST_SCALES = (0.005, 0.05)
+
+
+def _composite_gains(design: Design, slow_hz: float) -> dict:
+    """Slow and fast gains of the composite law and the linearised loops' spectral radii (:func:`composite_stability`)."""
+    import control
+
+    lin = _linear_design(design)
+    A, B = lin["A"], lin["B"]
+    n, N = design.n, design.model.N
+    w = 2 * np.pi * slow_hz
+    kp, kd = w**2, 2 * PD_DAMPING * w
+    f = np.r_[np.arange(n, N), np.arange(N + n, 2 * N)]
+    m = N - n
+    sq, sv = COMPOSITE_FAST_SCALES
+    Qf = np.diag(np.r_[np.full(m, 1 / sq**2), np.full(m, 1 / sv**2)])
+    Af, Bf = A[np.ix_(f, f)], B[f]
+    Kf = np.asarray(control.dlqr(Af, Bf, Qf, np.diag(1 / design.limits**2))[0])
+    q_eq = lin["x_eq"][:n]
+    M = design.rigid(q_eq, np.zeros(n))[0]
+    G = np.empty((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1e-6
+        G[:, j] = (design.rigid(q_eq + e, np.zeros(n))[2] - design.rigid(q_eq - e, np.zeros(n))[2]) / 2e-6
+    K = np.zeros((n, 2 * N))
+    K[:, :n] = M * kp - G
+    K[:, N:N + n] = M * kd
+    K_slow = K.copy()
+    K[:, f] += Kf
+    rho = lambda X: float(np.max(np.abs(np.linalg.eigvals(X))))
+    fast_hz = np.abs(np.log(np.linalg.eigvals(Af).astype(complex))) / (2 * np.pi * design.Ts)
+    return {"kp": kp, "kd": kd, "Kf": Kf, "f": f, "slow_hz": float(slow_hz),
+            "rho_fast": rho(Af - Bf @ Kf), "rho_slow": rho(A - B @ K_slow), "rho_composite": rho(A - B @ K),
+            "separation": float(slow_hz / np.min(fast_hz))}
+
+
+def composite_stability(design: Design) -> dict:
+    """Stability check of the composite design: spectral radii of its loops, linearised at the target.
+
+    The fast part is a discrete LQR on the boundary-layer model: the elastic rows and columns of the design
+    model's linearisation about the target's static equilibrium (``flexlib.amm.analysis.linearize``, ZOH at
+    ``design.Ts``), the joints frozen (Siciliano & Book 1988), with Bryson weights :data:`COMPOSITE_FAST_SCALES`
+    (torque: the joint limit). The slow part is the rigid computed torque with ``K_p = ω²``, ``K_d = 2ζω``, ζ = 0.9.
+    Linearised about the equilibrium the composite law is the state feedback ``Δτ = -(M_rr (K_p Δq + K_d Δq̇) -
+    ∂g_r/∂q Δq) - K_f [Δq_f, Δq̇_f]`` (``∂g_r/∂q`` by central differences), and the loop ``A - B K`` on the full
+    two-modes-per-link model is what the boundary-layer design must not destabilise. The design rule: ω = 2π f with
+    f the first of :data:`COMPOSITE_SLOW_HZ` whose composite loop has a spectral radius below 1. Measured (22 Dec
+    2026, ``joint_large`` from the four configurations): with f = 1 Hz the loop is stable for 0 kg (radius 0.998)
+    and unstable for 2 kg (1.42-1.56) and for 1 kg from ``horizontal`` and ``raised`` (1.03-1.07), although the
+    boundary layer alone (0.990) and the slow loop alone (0.994) are stable and the time scales are separated (1 Hz
+    against the boundary layer's lowest 15.7 Hz): the unstable eigenvalue is real, near -1.46, in the joint-3 and
+    modal rates, a sampled-data effect (the fast torque overshoots within one 1 ms sample through joint 3's small
+    inertia) that the continuous singular-perturbation argument does not see; 0.5 Hz restores it (0.998-0.999).
+    State feedback only: the Kalman filter is designed separately. Beyond the thesis.
+
+    Parameters
+    ----------
+    design : Design
+        Controller knowledge.
+
+    Returns
+    -------
+    dict
+        ``slow_hz`` (the bandwidth the rule chose), ``rho_fast`` (boundary layer closed by K_f), ``rho_slow`` (full
+        model, slow part only), ``rho_composite`` (full model, composite feedback), ``separation`` (slow
+        bandwidth / lowest boundary-layer frequency), ``rho_composite_1hz`` (the loop with the 1 Hz slow part),
+        ``tried`` (the bandwidths tried).
+    """
+    tried = []
+    for hz in COMPOSITE_SLOW_HZ:
+        g = _composite_gains(design, hz)
+        tried.append(hz)
+        if hz == COMPOSITE_SLOW_HZ[0]:
+            rho_first = g["rho_composite"]
+        if g["rho_composite"] < 1.0:
+            break
+    out = {k: v for k, v in g.items() if k not in ("Kf", "f", "kp", "kd")}
+    out.update(rho_composite_1hz=rho_first, tried=tuple(tried))
+    return out
 
 
 def make_mpc(design: Design):

@@ -1,7 +1,7 @@
 """Linear design tools of the benchmark's model-based controllers (LQR, composite, MPC); Beyond the thesis.
 
 The linearisation of the assumed-modes design model (Paper C, Eq. (C.60)) about its static equilibria, the
-zero-order-hold discretisation, the measurement matrix of the sensor row ``[q, q̇, θ]`` (Eq. (D.4)), the noise
+zero-order-hold discretisation, the measurement matrix of what the filters read, encoders and inclinations ``[q, θ]`` (Eq. (D.4)), the noise
 and weight rules, a Riccati solver, and the scheduled steady-state Kalman filter built from them.
 """
 from __future__ import annotations
@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-__all__ = ["inclination_matrix", "linearise", "measurement_matrix", "kalman_noise", "bryson_weights", "zoh", "dare",
+__all__ = ["inclination_matrix", "linearise", "measurement_matrix", "measurement_rows", "kalman_noise", "bryson_weights", "zoh", "dare",
            "schedule_times", "estimator_schedule", "KALMAN_TORQUE_FRACTION", "KALMAN_SIGMAS", "KALMAN_STATE_FLOOR",
            "BRYSON_SCALES", "SCHEDULE_S"]
 
@@ -78,7 +78,13 @@ def linearise(model, q_r):
 
 
 def measurement_matrix(model) -> np.ndarray:
-    """``C`` of the benchmark's joint sensor row ``[q, q̇, θ]``: encoders, rates, link-end inclinations (linear).
+    """``C`` of what the model-based filters read of the sensor row: encoders ``q`` and link-end inclinations ``θ``.
+
+    The sensor row is ``[q, q̇, θ, ...]`` (:mod:`flexlib.studies.benchmark.sensors`); the filters read its rows
+    :func:`measurement_rows`, not the encoder-difference rate ``q̇``: that rate is the mean over the last sample,
+    half a sample late, and a filter that took it for the rate now made the LQR and MPC loops oscillate and
+    saturate (24 of 351 nominal cases unbounded, measured 22 Dec 2026); the encoders resolve 1e-7 rad, so the
+    filter differentiates them itself.
 
     Parameters
     ----------
@@ -87,18 +93,33 @@ def measurement_matrix(model) -> np.ndarray:
 
     Returns
     -------
-    ndarray (3n, 2N)
+    ndarray (2n, 2N)
         Beyond the thesis.
     """
     n, N = model.n_links, model.N
     return np.vstack([np.hstack([np.eye(N)[:n], np.zeros((n, N))]),
-                      np.hstack([np.zeros((n, N)), np.eye(N)[:n]]),
                       np.hstack([inclination_matrix(model), np.zeros((n, N))])])
 
 
+def measurement_rows(n: int) -> np.ndarray:
+    """Indices in the sensor row ``[q (n), q̇ (n), θ (n), ...]`` of what the filters read: ``q`` and ``θ``.
+
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+
+    Returns
+    -------
+    ndarray (2n,) of int64
+        Beyond the thesis.
+    """
+    return np.r_[np.arange(n), np.arange(2 * n, 3 * n)].astype(np.int64)
+
+
 #: Kalman design of the benchmark's estimators: torque-disturbance standard deviation as a fraction of the joint
-#: limit, and the standard deviations of the encoder (rad), rate (rad/s) and inclination (rad) measurements
-KALMAN_TORQUE_FRACTION, KALMAN_SIGMAS = 0.01, (1e-5, 1e-3, 1e-3)
+#: limit, and the standard deviations of the encoder (rad) and inclination (rad) measurements
+KALMAN_TORQUE_FRACTION, KALMAN_SIGMAS = 0.01, (1e-5, 1e-3)
 #: process-noise floor of the scheduled filters on every state, relative to the largest torque-noise variance
 KALMAN_STATE_FLOOR = 1e-6
 
@@ -114,7 +135,7 @@ def kalman_noise(limits):
     Returns
     -------
     tuple of ndarray
-        ``Q_N`` (n, n) N² m², ``R_N`` (3n, 3n). Beyond the thesis.
+        ``Q_N`` (n, n) N² m², ``R_N`` (2n, 2n) for ``[q, θ]``. Beyond the thesis.
     """
     lim = np.asarray(limits, dtype=float)
     n = lim.size
@@ -276,7 +297,7 @@ def estimator_schedule(design, q_points, disturbance_sigma: float = 0.0) -> list
 
     At each point the design model is linearised about its static equilibrium (:func:`linearise`) and discretised
     at the sample period (:func:`zoh`); the filter gain ``M = P Cᵀ (C P Cᵀ + R_N)⁻¹`` comes from the a-priori
-    covariance P of the DARE with the noise of :func:`kalman_noise` and the sensor row ``[q, q̇, θ]``
+    covariance P of the DARE with the noise of :func:`kalman_noise` and the measurement ``[q, θ]``
     (:func:`measurement_matrix`). With ``disturbance_sigma > 0`` the filter's state holds a constant joint-torque
     disturbance d beside x (``x⁺ = A x + B (u + d)``, d a random walk of that standard deviation per sample, as a
     fraction of each limit) and M has 2N + n rows. Beyond the thesis.

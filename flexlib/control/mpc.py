@@ -28,8 +28,9 @@ it); the horizon (:attr:`MPCSettings.horizon` samples) is what the torque limits
 condensed out: the QP in the scaled torques ``z = u / τ_max ∈ [-1, 1]^{nH}`` has the dense Hessian of its point
 (refreshed in the solver when the point changes) and a gradient linear in the estimate and the reference.
 
-**Estimate.** A scheduled steady-state Kalman filter on the sensor row ``[q, q̇, θ]`` (encoders, rates and the
-link-end inclinations of Paper D, Eq. (D.4); noise model :func:`flexlib.control.linear.kalman_noise`):
+**Estimate.** A scheduled steady-state Kalman filter on the encoders and the link-end inclinations of Paper D,
+Eq. (D.4), ``[q, θ]`` (not the encoder-difference rate, :func:`flexlib.control.linear.measurement_matrix`; noise
+model :func:`flexlib.control.linear.kalman_noise`):
 measurement update with the filter gain of the point, then the point's affine prediction with the applied torque
 (or the design model's nonlinear step, :attr:`MPCSettings.nonlinear_prediction`).
 The estimate starts at rest on the start configuration (where the arm is), not on the compensated reference.
@@ -371,7 +372,7 @@ class MPC:
         t0 = time.perf_counter()
         if "incl" not in m:
             raise ValueError("MPC needs the link inclinations 'incl' in the measurement (a JointSensor row)")
-        y = np.concatenate((m["q"], m["qd"], m["incl"]))
+        y = np.concatenate((m["q"], m["incl"]))          # the encoder-difference rate is not read
         k = min(int(round(t / self.Ts)), self.Xr.shape[0] - self.settings.horizon - 1)
         j = self._point_at(t)
         p = self.points[j]

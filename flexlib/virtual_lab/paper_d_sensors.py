@@ -146,6 +146,8 @@ class SensorSuite:
         Random seed.
     noise : bool
         Add the STIM300 / AT960 errors (False: ideal sensors).
+    noise_scale : float
+        Factor on the IMU errors (white noise and biases; default 1). Beyond the thesis.
     """
 
     model: object
@@ -153,8 +155,11 @@ class SensorSuite:
     Ts: float
     seed: int
     noise: bool = True
+    noise_scale: float = 1.0
 
     def __post_init__(self):
+        if not (np.isfinite(self.noise_scale) and self.noise_scale >= 0):
+            raise ValueError(f"noise_scale must be a finite factor >= 0, got {self.noise_scale!r}")
         m = self.model
         n, nf = m.n_links, m.n_modes
         L = np.asarray(m.arm.length, float)
@@ -174,7 +179,7 @@ class SensorSuite:
         self.imu, self.tracker, self.drives = imu, trk, drv
         rng = np.random.default_rng(self.seed)
         K = self.n_samples
-        s = 1.0 if self.noise else 0.0
+        s = float(self.noise_scale) if self.noise else 0.0
         self.acc_white = s * imu.accel_vrw_m_s_sqrt_s / np.sqrt(self.Ts) * rng.standard_normal((K, n, 3))
         self.gyr_white = s * imu.gyro_arw_rad_sqrt_s / np.sqrt(self.Ts) * rng.standard_normal((K, n, 3))
         self.acc_bias = s * (imu.accel_bias_repeatability_m_s2 * rng.standard_normal((n, 3))
@@ -182,7 +187,7 @@ class SensorSuite:
                                              imu.bias_correlation_s, self.Ts))
         self.gyr_bias = s * _gauss_markov(rng, K, (n, 3), imu.gyro_bias_instability_rad_s, imu.bias_correlation_s,
                                           self.Ts)
-        self.trk_white = s * rng.standard_normal((K, 2))
+        self.trk_white = (1.0 if self.noise else 0.0) * rng.standard_normal((K, 2))
         self.gear = np.asarray(m.arm.gear_ratio, float)
         self._enc_res = 2 * np.pi / (self.gear * 2.0**drv.encoder_bits)      # as flexlib.control.encoder_quantise
 

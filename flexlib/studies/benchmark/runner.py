@@ -14,11 +14,12 @@ stiffness and damping. The robustness grid's perturbed truths: ``"soft"`` / ``"s
 controller designed for the mid payload, 1 kg, whatever the case's payload is), ``"ei_-20%"`` / ``"ei_+20%"``,
 ``"payload_-1kg"`` / ``"payload_+1kg"`` (the true payload off the assumed one, clipped at 0 kg),
 ``"damping_x0.5"`` / ``"damping_x2"`` (modal damping ratios) and ``"delay_+1"`` (one extra sample between the
-controller and the drives). (Until 22 Dec 2026 the nominal truth was the design model itself: the model-based
-controllers were judged on the model they were designed on.) The controllers read quantised joint encoders (one
-motor-encoder count through the gear, :func:`encoder_resolution`), ideal joint rates and ideal link-end
-inclinations, except the compensated cascade, which reads the virtual lab's STIM300 IMUs. Sensor noise is not a
-variant yet: the joint sensor is noise-free.
+controller and the drives) and ``"noise_x3"`` (every IMU error three times the STIM300's). (Until 22 Dec 2026 the
+nominal truth was the design model itself: the model-based controllers were judged on the model they were designed
+on; and until 22 Dec 2026 every controller but the compensated cascade read ideal joint rates.) Every controller
+reads the virtual lab's sensors (:mod:`.sensors`): quantised joint encoders (one motor-encoder count through the
+gear), rates from encoder differences and the STIM300 IMUs; the link-end inclinations that the model-based
+controllers read are still ideal (:mod:`.sensors` says why).
 """
 from __future__ import annotations
 
@@ -33,13 +34,14 @@ import numpy as np
 from flexlib.control.controllers import CONTROLLERS, Design, inclination_matrix
 from .metrics import METRIC_NAMES, compute_metrics
 from flexlib.checks import count
-from flexlib.control.loop import JointSensor, closed_loop, stable_substeps
+from flexlib.control.loop import closed_loop, stable_substeps
 from flexlib.lab import joint_armature, lab_drives, three_link_arm
 from flexlib.models.amm import AssumedModesModel
 from .sensors import BenchmarkSensors, case_seed
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
 
-__all__ = ["TRUTHS", "Truth", "TIMING_COLUMNS", "encoder_resolution", "run_case", "run_grid", "lab_arm", "grid_case", "simulate_case"]
+__all__ = ["TRUTHS", "Truth", "TIMING_COLUMNS", "encoder_resolution", "run_case", "run_grid", "lab_arm", "grid_case",
+           "simulate_case", "distinct_configs", "case_design"]
 
 #: result columns that are wall-clock measurements: kept in the timing copy, dropped from the tracked tables
 #: (they would make ``make figures`` non-deterministic)
@@ -62,6 +64,8 @@ class Truth(NamedTuple):
         Factor on every modal damping ratio of the truth.
     delay : int
         Extra samples of delay between the controller and the drives.
+    noise_factor : float
+        Factor on every IMU error (white noise and biases).
     """
 
     ei_factor: float = 1.0
@@ -70,6 +74,7 @@ class Truth(NamedTuple):
     payload_offset: float = 0.0
     damping_factor: float = 1.0
     delay: int = 0
+    noise_factor: float = 1.0
 
 
 #: truth variants (Beyond the thesis): the nominal truth and the perturbed ones of the robustness grid
@@ -78,7 +83,7 @@ TRUTHS = {"nominal": Truth(),
           "ei_-20%": Truth(ei_factor=0.8), "ei_+20%": Truth(ei_factor=1.2),
           "payload_-1kg": Truth(payload_offset=-1.0), "payload_+1kg": Truth(payload_offset=1.0),
           "damping_x0.5": Truth(damping_factor=0.5), "damping_x2": Truth(damping_factor=2.0),
-          "delay_+1": Truth(delay=1)}
+          "delay_+1": Truth(delay=1), "noise_x3": Truth(noise_factor=3.0)}
 
 
 def encoder_resolution(arm) -> np.ndarray:
@@ -153,6 +158,42 @@ def _resolve(controller, task, payload_kg, config):
     return factory, task, p, q0
 
 
+def _design(ref, limits, payload_kg: float, Ts: float) -> Design:
+    """What every controller of a case knows: the two-modes-per-link design model at the target, with armature."""
+    arm_design = lab_arm(payload_kg)
+    design_model = AssumedModesModel(arm_design, n_modes=2, q_r0=ref.q_target, armature=joint_armature(arm_design))
+    return Design(arm=arm_design, model=design_model, ref=ref, Ts=Ts, limits=limits, payload_kg=payload_kg)
+
+
+def case_design(task, payload_kg, config, *, truth: str = "nominal", Ts: float = 1e-3) -> Design:
+    """The :class:`~flexlib.control.controllers.Design` a controller of this case is built from (Beyond the thesis).
+
+    Parameters
+    ----------
+    task : str or Task
+        Name in :data:`TASKS` or a Task.
+    payload_kg : float
+        Payload of the case, kg.
+    config : str or array_like (3,)
+        Name in :data:`CONFIGS` or start joint angles, rad.
+    truth : str
+        Truth variant (:data:`TRUTHS`; its assumed payload and true torque limits).
+    Ts : float
+        Control period, s.
+
+    Returns
+    -------
+    Design
+    """
+    _, task, payload, q0 = _resolve("pd", task, payload_kg, config)
+    if truth not in TRUTHS:
+        raise ValueError(f"truth must be one of {sorted(TRUTHS)}, got {truth!r}")
+    tv = TRUTHS[truth]
+    arm_true = lab_arm(max(0.0, payload + tv.payload_offset), tv.ei_factor, tv.damping_factor)
+    ref = task.reference(task.start(q0, arm_true.length), arm_true.length, Ts)
+    return _design(ref, torque_limits(arm_true), payload if tv.design_payload is None else tv.design_payload, Ts)
+
+
 def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts: float = 1e-3,
                   substep_factor: int = 1):
     """Set up and run one closed loop; returns the raw run and what the metrics need (Beyond the thesis).
@@ -197,10 +238,7 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     q_start = task.start(q0, lengths)
     ref = task.reference(q_start, lengths, Ts)           # raises ValueError outside the workspace
     limits = torque_limits(arm_true)
-    arm_design = lab_arm(payload if design_payload is None else design_payload)
-    design_model = AssumedModesModel(arm_design, n_modes=2, q_r0=ref.q_target, armature=joint_armature(arm_design))
-    design = Design(arm=arm_design, model=design_model, ref=ref, Ts=Ts, limits=limits,
-                    payload_kg=payload if design_payload is None else design_payload)
+    design = _design(ref, limits, payload if design_payload is None else design_payload, Ts)
     ctrl = factory(design)
     # the truth is never the design model: three modes per link (the design has two), its own payload and EI
     truth_model = AssumedModesModel(arm_true, n_modes=n_modes_truth, armature=joint_armature(arm_true),
@@ -211,14 +249,10 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     y0[n:N] = truth_model.static_equilibrium(q_start)
     if any(ref.impulse_ns):
         y0[N:] = _impulse_velocity(truth_model, y0[:N], np.asarray(ref.impulse_ns, float))
-    Cincl = inclination_matrix(truth_model)
-    if getattr(ctrl, "needs_imu", False):     # + the virtual lab's STIM300 IMUs (seeded per case)
-        sensor = BenchmarkSensors(truth_model, Cincl, int(round(task.duration_s / Ts)) + 1, Ts,
-                                  case_seed(getattr(factory, "__name__", str(factory)), task.name, payload,
-                                            tuple(np.round(q0, 9)), truth))
-    else:
-        # quantised encoders, ideal rates and link-end inclinations
-        sensor = JointSensor(truth_model, Cincl, encoder_resolution=encoder_resolution(arm_true))
+    # the virtual lab's encoders and IMUs (seeded per case) and the ideal link-end inclinations (.sensors)
+    sensor = BenchmarkSensors(truth_model, inclination_matrix(truth_model), int(round(task.duration_s / Ts)) + 1, Ts,
+                              case_seed(getattr(factory, "__name__", str(factory)), task.name, payload,
+                                        tuple(np.round(q0, 9)), truth), noise_scale=tv.noise_factor)
     feas = _feasibility(design, arm_true, limits)
     ctrl.reset()
     out = {"ref": ref, "truth_model": truth_model, "limits": limits, "feasibility": feas, "controller": ctrl}
@@ -317,6 +351,34 @@ def run_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts
     return res
 
 
+def distinct_configs(task: str, configs) -> list:
+    """The configurations of ``configs`` that give ``task`` distinct starts (the first of each), in order.
+
+    The circle starts on its path whatever the configuration (only the elbow sign of ``q0[1]`` selects the
+    branch), so four configurations of one elbow give one run (until 22 Dec 2026 the grid ran it four times).
+    Beyond the thesis.
+
+    Parameters
+    ----------
+    task : str
+        Name in :data:`TASKS`.
+    configs : sequence of str
+        Names in :data:`CONFIGS`.
+
+    Returns
+    -------
+    list of str
+    """
+    tk = TASKS[task]
+    seen, out = [], []
+    for g in configs:
+        start = np.round(tk.start(np.asarray(CONFIGS[g], float), lab_arm(0.0).length), 12)
+        if not any(np.array_equal(start, s) for s in seen):
+            seen.append(start)
+            out.append(g)
+    return out
+
+
 def grid_case(controller: str, task: str, payload_kg: float, config: str, truth: str = "nominal") -> dict:
     """One grid case for :func:`flexlib.sweep.run_sweep` (top-level, picklable): :func:`run_case`.
 
@@ -367,7 +429,10 @@ def run_grid(controllers, tasks, payloads, configs, scheduler=None, *, truth="no
     Returns
     -------
     pandas.DataFrame
-        One row per case: controller, task, payload_kg, config, truth, the metrics, ``ok``, ``error``.
+        One row per case: controller, task, payload_kg, config, truth, the metrics, ``ok``, ``error``. A task
+        whose start does not depend on the configuration (the circle starts on its path; only the elbow sign of
+        the configuration matters) runs once per distinct start (:func:`distinct_configs`), not once per
+        configuration.
     """
     from flexlib.workbook.sweep import run_sweep
 
@@ -378,6 +443,7 @@ def run_grid(controllers, tasks, payloads, configs, scheduler=None, *, truth="no
         if bad or not len(names):
             raise ValueError(f"{label} must be a non-empty list of names from {sorted(valid)}, got {list(names)}")
     cases = [{"controller": c, "task": t, "payload_kg": float(p), "config": g, "truth": tr}
-             for tr in truths for t in tasks for g in configs for p in payloads for c in controllers]
+             for tr in truths for t in tasks for g in distinct_configs(t, configs) for p in payloads
+             for c in controllers]
     return run_sweep(grid_case, cases, scheduler=scheduler, n_workers=n_workers, name=name, progress=progress,
                      cache_dir=cache_dir)

@@ -1,10 +1,18 @@
-"""The benchmark's sensors: ideal joint encoders, rates and link-end inclinations, plus the virtual lab's IMUs.
+"""The benchmark's sensors: the virtual lab's encoders and IMUs, and one ideal signal, the link-end inclinations.
 
-The measurement row is ``[q (n), q̇ (n), θ (n), a (3n), ω (3n)]``: the first three are the ideal quantities of
-:class:`flexlib.control.loop.JointSensor` (what the joint-space controllers read), the last two the STIM300
-accelerometers and gyros of Paper D's virtual lab (:class:`flexlib.virtual_lab.paper_d.SensorSuite`: flexible
-truth kinematics at the IMU offsets of Sec. D.4, white noise, Gauss-Markov bias, turn-on bias), which the
-compensated cascade reads through the streaming estimator (D.4)-(D.11) — no perfect inclination. Beyond the thesis.
+The measurement row is ``[q (n), q̇ (n), θ (n), a (3n), ω (3n)]``. From the sensor models of Paper D's virtual lab
+(:class:`flexlib.virtual_lab.paper_d.SensorSuite`, seeded per case): ``q`` the joint encoders (one 20-bit motor
+count through the gear), ``q̇`` the difference of two encoder readings over the sample, ``a`` and ``ω`` the STIM300
+accelerometers and gyros at the IMU offsets of Sec. D.4 (flexible truth kinematics, white noise, Gauss-Markov and
+turn-on bias; ``noise_scale`` multiplies every IMU error, the robustness grid's ``"noise_x3"``). The joint-space
+controllers read ``q``, ``q̇``; the compensated cascade also the raw IMU channels, through its own streaming
+estimator (D.4)-(D.11). ``θ``, the absolute inclination of every link's end (``C q`` of
+:func:`flexlib.control.linear.inclination_matrix`), is ideal: it is what the model-based controllers (LQR,
+composite, MPC) read besides the encoders. Two sensor-only replacements were tried on ``cart_long`` (1 kg,
+``D_start``) and fail (22 Dec 2026): Paper D's fused inclination (D.5)-(D.11) drifts by up to 0.25 rad once the
+arm vibrates (the accelerometers see the elastic accelerations, which (D.7)-(D.11) do not subtract) and the LQR and
+MPC diverge; the gyros' rates in the Kalman filter instead of θ leave the LQR 0.44 m off and the MPC diverges.
+A model-based estimator of the accelerometers themselves is the open step. Beyond the thesis.
 """
 from __future__ import annotations
 
@@ -36,23 +44,23 @@ def case_seed(*parts) -> int:
 
 @numba.njit(cache=True)
 def _bench_sense(k, y, P, S, out, log):
-    C, suite, row, slog = P
+    suite, row, slog, C = P
     _suite_sense(k, y, suite, S, row, slog)
     n = C.shape[0]
     N = y.size // 2
     for i in range(n):
-        out[i] = y[i]
-        out[n + i] = y[N + i]
+        out[i] = row[i]                      # encoder
+        out[n + i] = row[n + i]              # encoder difference
         s = 0.0
         for j in range(N):
             s += C[i, j] * y[j]
-        out[2 * n + i] = s
+        out[2 * n + i] = s                   # ideal link-end inclination
     for i in range(6 * n):
-        out[3 * n + i] = row[2 * n + i]
+        out[3 * n + i] = row[2 * n + i]      # accelerometers and gyros
 
 
 class BenchmarkSensors:
-    """Ideal q, q̇, θ and simulated IMUs for one benchmark case (module docstring). Beyond the thesis.
+    """Encoders, IMUs and the ideal inclinations for one benchmark case (module docstring). Beyond the thesis.
 
     Parameters
     ----------
@@ -66,14 +74,18 @@ class BenchmarkSensors:
         Sample period, s.
     seed : int
         Noise seed.
+    noise_scale : float
+        Factor on every IMU error (>= 0; 1: the STIM300 of :func:`flexlib.lab.stim300`).
     """
 
-    def __init__(self, model, inclination, n_samples: int, Ts: float, seed: int):
+    def __init__(self, model, inclination, n_samples: int, Ts: float, seed: int, noise_scale: float = 1.0):
+        if not (np.isfinite(noise_scale) and noise_scale >= 0):
+            raise ValueError(f"noise_scale must be a finite factor >= 0, got {noise_scale!r}")
         self.n = n = model.n_links
-        self.suite = SensorSuite(model, n_samples, Ts, seed)
+        self.suite = SensorSuite(model, n_samples, Ts, seed, noise_scale=noise_scale)
         ss = self.suite.step
         C = np.ascontiguousarray(inclination, dtype=float)
-        self.step = Step(_bench_sense, (C, ss.params, np.zeros(ss.n_out), np.zeros(ss.n_log)), ss.state, 9 * n, 0)
+        self.step = Step(_bench_sense, (ss.params, np.zeros(ss.n_out), np.zeros(ss.n_log), C), ss.state, 9 * n, 0)
         self.layout = (("q", n), ("qd", n), ("incl", n), ("imu_accel", 3 * n), ("imu_gyro", 3 * n))
 
     def reset(self) -> None:
