@@ -1,5 +1,6 @@
 """The Paper A benchmark (flexlib.comparison): the chain LPM equals flexlib.lpm on one link; convergence order."""
 import numpy as np
+import pytest
 import scipy.linalg as sl
 
 from flexlib.studies import comparison as cmp
@@ -40,3 +41,40 @@ def test_winners_table():
     ])
     w = cmp.winners(conv).set_index("method")
     assert w.loc["LPM", "dof_both"] == 9 and w.loc["FEM", "dof_both"] == 4 and w.loc["FEM", "best"] == "FEM"
+
+
+def _fem_table(signed):
+    """A convergence table with one structure: TMM reference 1, 10, 30 Hz and FEM rows with the given signed
+    relative errors (one row per resolution n = 1, 2, ...)."""
+    import pandas as pd
+
+    ref = np.array([1.0, 10.0, 30.0])
+    rows = [{"structure": "x", "method": "TMM", "n": 0, "dof": 0, **{f"f{j + 1}_hz": ref[j] for j in range(3)}}]
+    for n, s in enumerate(signed, start=1):
+        rows.append({"structure": "x", "method": "FEM", "n": n, "dof": 2 * n,
+                     **{f"f{j + 1}_hz": ref[j] * (1 + s[j]) for j in range(3)}})
+    return pd.DataFrame(rows)
+
+
+def test_fem_from_above_is_a_test_that_can_fail():
+    good = cmp.fem_from_above(_fem_table([(1e-2, 3e-2, 1e-1), (1e-3, 4e-3, 2e-2), (1e-4, 5e-4, 3e-3)]))
+    assert good["above"] and good["decreasing"]
+    below = cmp.fem_from_above(_fem_table([(1e-2, 3e-2, 1e-1), (-1e-3, 4e-3, 2e-2)]))   # under the reference
+    assert not below["above"] and below["min_signed_err"] == pytest.approx(-1e-3)
+    growing = cmp.fem_from_above(_fem_table([(1e-3, 3e-2, 1e-1), (1e-2, 4e-3, 2e-2)]))  # error grows with n
+    assert growing["above"] and not growing["decreasing"]
+    # the real comparison: consistent-mass Hermite elements converge from above on every structure
+    conv = cmp.convergence(fast=True)
+    real = cmp.fem_from_above(conv)
+    assert real["above"] and real["decreasing"], real["signed"]
+    ev = cmp.method_evidence(conv, cmp.winners(conv)).set_index(["method", "kind", "item"])
+    assert ev.loc[("FEM", "disadvantage", "a"), "verdict"].startswith("agrees")
+
+
+def test_time_tmm_vs_fem_reports_a_ratio_per_structure():
+    conv = cmp.convergence(fast=True)
+    t = cmp.time_tmm_vs_fem(cmp.winners(conv), repeat=1)
+    assert set(t.structure) == set(cmp.structures()) and (t.ratio > 0).all()
+    np.testing.assert_allclose(t.ratio, t.tmm_ms / t.fem_ms)
+    with pytest.raises(ValueError, match="repeat"):
+        cmp.time_tmm_vs_fem(cmp.winners(conv), repeat=0)

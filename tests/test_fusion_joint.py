@@ -117,6 +117,62 @@ def test_multi_pose_leaves_out_a_wrong_pose_and_improves():
     assert np.isfinite(rep.translation_sigma_m) and np.isfinite(rep.rotation_sigma_deg)
 
 
+def _relens(image, intr, dist):
+    """The image the same scene gives through a lens with distortion ``dist`` (same K and pixel grid)."""
+    import cv2
+    from dataclasses import replace
+
+    h, w = image.shape[:2]
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    new = replace(intr, dist=tuple(dist))
+    xy = cv2.undistortPoints(np.column_stack([u.ravel(), v.ravel()])[:, None], new.K, new.dist_coeffs,
+                             criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10))[:, 0]
+    uv, _ = cv2.projectPoints(np.column_stack([xy, np.ones(len(xy))]), np.zeros(3), np.zeros(3), intr.K,
+                              intr.dist_coeffs)
+    mx, my = (uv[:, 0, i].reshape(h, w).astype(np.float32) for i in (0, 1))
+    return cv2.remap(image, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+
+
+def test_multi_pose_flags_inputs_that_do_not_describe_the_poses():
+    """Issue 19: four poses, three of which have neither the stated lens (their k1 is 0.06 above the stated
+    one) nor the stated 15 mm board (theirs is a sheet): the fitted sigma stays small and chi2_reduced near 1
+    (the variance components absorb the misfit), but the leave-one-pose-out residuals are several times what the
+    stated noise predicts, and the result must say so. The same poses with their own inputs are not flagged."""
+    thick = study_scene("j21")                             # 15 mm board, the stated lens: consistent
+    intr, target, spec, truth = thick[2], thick[3], thick[4], thick[5]["T_cam_lidar"]
+    assert target.thickness == 0.015
+    other = [study_scene(k) for k in ("j13", "j14", "j12")]     # 0 mm boards
+    dist = list(intr.dist)
+    dist[0] += 0.06
+    images = [thick[0]] + [_relens(s[0], intr, dist) for s in other]
+    T, rep = fu.calibrate_multi(images, [thick[1]] + [s[1] for s in other], intr, target, lidar_spec=spec)
+    dt, dr = fu.pose_error(T, truth)
+    assert dt > 0.01                                       # the pose is off by more than the promised 10 mm
+    assert 3 * rep.translation_sigma_m < 0.010 and 0.5 < rep.chi2_reduced < 1.5   # ... which the sigmas hide
+    assert not rep.reliable and any(r.startswith("model mismatch") for r in rep.reasons), rep.reasons
+    d2 = np.array(list(rep.lopo_d2.values()))
+    assert (d2 > rep.lopo_threshold).sum() >= 3 and d2.min() > 5 * rep.lopo_threshold / 2, rep.lopo_d2
+    # consistent: the same 0 mm poses (with a fourth of the same rig) and their own lens and board
+    cons = [study_scene(k) for k in ("j13", "j14", "j12", "j11")]
+    T2, rep2 = fu.calibrate_multi([s[0] for s in cons], [s[1] for s in cons], cons[0][2], cons[0][3],
+                                  lidar_spec=cons[0][4])
+    assert rep2.reliable, rep2.reasons
+    assert max(rep2.lopo_d2.values()) < rep2.lopo_threshold
+    assert fu.pose_error(T2, cons[0][5]["T_cam_lidar"])[0] < 0.005
+
+
+def test_lopo_consistency_refuses_bad_arguments(obs_yaw0):
+    from flexlib.fusion import joint as J
+
+    o, intr, target, c = obs_yaw0
+    res = J.joint_estimate([o], target, intr)
+    with pytest.raises(fu.FusionError, match="at least two poses"):
+        J.lopo_consistency([o], target, intr, res, {0: res.T_cam_lidar})
+    with pytest.raises(fu.FusionError, match="false_alarm"):
+        J.lopo_consistency([o, o], target, intr, J.joint_estimate([o, o], target, intr),
+                           {0: res.T_cam_lidar, 1: res.T_cam_lidar}, false_alarm=0.0)
+
+
 def test_calibrate_multi_refuses_mismatched_lists(yaw0):
     image, scan, intr, target, spec, _ = yaw0
     with pytest.raises(fu.FusionError, match="equal length"):

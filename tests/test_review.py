@@ -101,3 +101,16 @@ def test_fig_a1_draws_every_listed_technique():
     listed = review.techniques()
     listed = listed[listed["listed_in_fig_A1"] == "yes"]["technique"]
     assert set(listed) <= texts and len(listed) == 8 + 14
+
+
+def test_statement_claims_give_computed_verdicts():
+    import flexlib as fl
+
+    cl = fl.Claims("A")
+    verdicts = {r["claim"]: cl.add(**r) for r in review.statement_claims()}
+    assert verdicts["most model-based controllers use system identification"] == "fails"      # 10 of 35
+    assert verdicts["AMM is more widely used than the other modelling methods"] == "holds"
+    assert verdicts["the learning-based control techniques are recent"] == "not testable here"
+    # every statement of the statements table is covered by at least one claim
+    stm = review.statements_table()
+    assert len(cl.rows) >= len(stm)

@@ -98,6 +98,14 @@ class MultiReport:
     reasons : tuple
     covariance : np.ndarray
         6 x 6 covariance of the extrinsic (as :class:`CalibrationReport`).
+    lopo_expected_px : dict
+        Index -> RMS leave-one-pose-out residual that the *stated* noise predicts
+        (:func:`flexlib.fusion.joint.lopo_consistency`; empty with fewer than three poses).
+    lopo_d2 : dict
+        Index -> chi-square statistic (8 degrees of freedom) of that pose's leave-one-pose-out residual under the
+        stated noise.
+    lopo_threshold : float
+        The chi-square quantile above which a pose's inputs are inconsistent (NaN with fewer than three poses).
     """
 
     translation_sigma_m: float
@@ -111,6 +119,9 @@ class MultiReport:
     chi2_reduced: float
     reasons: tuple = ()
     covariance: np.ndarray = None
+    lopo_expected_px: dict = field(default_factory=dict)
+    lopo_d2: dict = field(default_factory=dict)
+    lopo_threshold: float = float("nan")
 
 
 def as_scan(cloud, spec: LidarSpec | None = None) -> LidarScan:
@@ -265,6 +276,15 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     board pose and the extrinsic fitted to the *other* poses; RMS residuals above ``max_lopo_px`` (and above
     three times the median) drop the pose.
 
+    Model mismatch: with three or more poses, each pose's leave-one-pose-out residual is also set against the
+    residual its *stated* noise predicts (:func:`flexlib.fusion.joint.lopo_consistency`: LiDAR edge sigmas, the
+    image centres' sigmas, the extrinsic's stated-noise covariance from the other poses; chi-square with 8
+    degrees of freedom at an overall false-alarm probability of 0.1 %). The fitted sigmas cannot show such an
+    error: their variance components grow with the residual scatter, so a lens distortion or a board thickness
+    that the poses do not have leaves ``chi2_reduced`` near 1 and a small sigma. A pose above the threshold flags
+    the result (``reliable=False``) with the reason; no pose is dropped for it (when most poses disagree with the
+    stated model, none can be singled out).
+
     Parameters
     ----------
     images : sequence of images
@@ -287,7 +307,7 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     T_cam_lidar : (4, 4) ndarray
     report : MultiReport
     """
-    from .joint import joint_estimate, leave_one_out, quality_checks
+    from .joint import joint_estimate, leave_one_out, lopo_consistency, quality_checks
 
     images, clouds = list(images), list(clouds)
     if len(images) != len(clouds) or not images:
@@ -316,7 +336,7 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     if not obs:
         raise FusionError(f"no pose usable: {left}")
     keys = sorted(obs)
-    lopo = {}
+    lopo, lopo_expected, lopo_d2, lopo_thr, mismatch, loo = {}, {}, {}, float("nan"), None, None
     res = joint_estimate([obs[k] for k in keys], target, intrinsics)
     if len(keys) >= 3:
         loo = leave_one_out([obs[j] for j in keys], target, intrinsics, res)
@@ -343,6 +363,22 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
             res = joint_estimate([obs[keys[i]] for i in kept], target, intrinsics, T_init=res.T_cam_lidar,
                                  T_lidar_target_init=[res.T_lidar_target[i] for i in kept])
             keys = [keys[i] for i in kept]
+            loo = leave_one_out([obs[j] for j in keys], target, intrinsics, res) if len(keys) >= 3 else None
+        # model mismatch: the leave-one-pose-out residuals against what the stated noise predicts
+        if loo is not None:
+            cons = lopo_consistency([obs[j] for j in keys], target, intrinsics, res, loo)
+            lopo_expected = {keys[i]: v for i, v in cons["expected_px"].items()}
+            lopo_d2 = {keys[i]: v for i, v in cons["d2"].items()}
+            lopo_thr = cons["threshold"]
+            bad = [keys[i] for i in cons["inconsistent"]]
+            if bad:
+                got = [cons["residual_px"][keys.index(k)] for k in bad]
+                exp = [lopo_expected[k] for k in bad]
+                mismatch = (f"model mismatch: leave-one-pose-out residuals of pose(s) {bad} are "
+                            f"{min(got):.1f}-{max(got):.1f} px where the stated noise predicts "
+                            f"{min(exp):.1f}-{max(exp):.1f} px (chi-square {max(lopo_d2[k] for k in bad):.0f} > "
+                            f"{lopo_thr:.0f}, 8 dof): the intrinsics, the target or the LiDAR do not describe "
+                            f"these poses")
     qual, per = {}, []
     for i, k in enumerate(keys):
         qual[k] = quality_checks(res.T_cam_lidar, obs[k], intrinsics, target)
@@ -351,6 +387,9 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     for k in keys:
         reasons += [f"pose {k}: {r}" for r in _flags(0.0, 0.0, qual[k])]
     reasons += _flags(res.translation_sigma_m, res.rotation_sigma_deg, {})
+    if mismatch:
+        reasons.append(mismatch)
     rep = MultiReport(res.translation_sigma_m, res.rotation_sigma_deg, not reasons, tuple(keys), left, lopo, qual,
-                      per, res.chi2_reduced, tuple(reasons), res.covariance.copy())
+                      per, res.chi2_reduced, tuple(reasons), res.covariance.copy(), lopo_expected, lopo_d2,
+                      lopo_thr)
     return res.T_cam_lidar, rep

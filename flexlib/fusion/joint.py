@@ -24,7 +24,10 @@ Variance components: each group's sigma is rescaled by the robust (MAD) scatter 
 on the study scenes the error normalised by it follows chi-square with 6 degrees of freedom (notebook F, Sec. 9).
 Quality measures that do not reuse the fitted correspondences: LiDAR board returns projected into the image must
 fall in the image's board mask, and the rays that pass through the holes must land inside the image's hole
-outlines; for several poses, leave-one-pose-out reprojection residuals (:func:`refit_without`).
+outlines; for several poses, leave-one-pose-out reprojection residuals (:func:`refit_without`), set against the residual
+that the *stated* noise predicts for them (:func:`lopo_consistency`): the variance components above can absorb a
+model error (a wrong lens distortion, a wrong board thickness) into larger sigmas, the prediction from the stated
+noise cannot.
 """
 from __future__ import annotations
 
@@ -40,7 +43,17 @@ from .holes_image import ImageHoles
 from .target import CircleTarget
 
 __all__ = ["PoseObservation", "JointResult", "lidar_observation", "joint_estimate", "leave_one_out",
-           "refit_without", "quality_checks"]
+           "refit_without", "quality_checks", "lopo_consistency", "LOPO_FALSE_ALARM"]
+
+#: Overall probability that :func:`lopo_consistency` flags a set of consistent poses whose noise is as stated
+#: (shared by the poses: each pose is tested at ``LOPO_FALSE_ALARM / K``).
+LOPO_FALSE_ALARM = 0.001
+#: Systematic 1-sigma of a LiDAR hole centre in the board plane that no averaging over edge points removes, m:
+#: the half-step shift of the edges (:func:`flexlib.fusion.lidar.edge_points`) is right on average over a ring,
+#: not on each of the few rings that cross a hole. Set from consistent study poses (F_study_joint, 1-4 m, yaw up
+#: to 30 deg): with 1 mm the largest statistic of the study's multi-pose sets sat at the threshold, with 1.5 mm
+#: they pass with a margin, and the inconsistent inputs of tests/test_fusion_joint.py still exceed it manyfold.
+LIDAR_CENTRE_FLOOR_M = 0.0015
 
 
 @dataclass(frozen=True)
@@ -682,6 +695,156 @@ def refit_without(obs: list, target: CircleTarget, intr: CameraIntrinsics, res: 
     """
     return leave_one_out(obs, target, intr, res, poses=[leave_out], loss=loss, f_scale=f_scale,
                          iterations=iterations)[leave_out]
+
+
+def _pixel_jacobian(fun, x0, h=1e-7):
+    """Central-difference Jacobian (2n, p) of the flattened pixel function ``fun(x)`` ((n, 2)) at ``x0``."""
+    x0 = np.asarray(x0, float)
+    cols = []
+    for i in range(x0.size):
+        e = np.zeros_like(x0)
+        e[i] = h
+        cols.append((fun(x0 + e) - fun(x0 - e)).ravel() / (2 * h))
+    return np.column_stack(cols)
+
+
+def _circle_centre_cov(o: PoseObservation, k_hole: int, floor_m: float) -> np.ndarray:
+    """3 x 3 covariance {L} of a LiDAR hole centre fitted with the known radius to its edge points (stated sigma).
+
+    Each edge point's residual ``|p - c| - r`` changes by ``-n`` (the in-plane radial unit vector) with the
+    centre; points sharing a column gap weigh as one (``edge_shared``). Out of the plane the centre lies on the
+    RANSAC plane of thousands of returns (a tenth of ``floor_m`` stands for it); in the plane ``floor_m`` is
+    added as a systematic error that the fit does not average down.
+    """
+    plane = o.circles.plane
+    sel = o.edge_hole == k_hole
+    c_uv = o.circles.centres_uv[k_hole]
+    if not np.any(sel):
+        return np.eye(3) * 1e-2 ** 2
+    uv = plane.to_plane(o.edge_pts[sel])
+    n = uv - c_uv
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    shared = np.ones(sel.sum()) if o.edge_shared is None else np.asarray(o.edge_shared, float)[sel]
+    w = 1.0 / (np.asarray(o.edge_sigma, float)[sel] ** 2 * shared)
+    info = (n * w[:, None]).T @ n
+    try:
+        C2 = np.linalg.inv(info)
+    except np.linalg.LinAlgError:
+        C2 = np.eye(2) * 1e-2 ** 2
+    # in-plane axes of the plane frame in {L}
+    o0 = plane.from_plane(np.zeros((1, 2)))[0]
+    ex = plane.from_plane(np.array([[1.0, 0.0]]))[0] - o0
+    ey = plane.from_plane(np.array([[0.0, 1.0]]))[0] - o0
+    E = np.column_stack([ex, ey])
+    return E @ (C2 + np.eye(2) * floor_m ** 2) @ E.T + np.outer(plane.normal, plane.normal) * (0.1 * floor_m) ** 2
+
+
+def lopo_consistency(obs: list, target: CircleTarget, intr: CameraIntrinsics, res: JointResult, loo: dict,
+                     false_alarm: float = LOPO_FALSE_ALARM, floor_m: float = LIDAR_CENTRE_FLOOR_M) -> dict:
+    """Are the leave-one-pose-out residuals as small as the *stated* noise predicts? (beyond the thesis)
+
+    For each pose k the image hole centres are predicted from the extrinsic fitted to the other poses
+    (``loo[k]``, :func:`leave_one_out`) and the pose's own LiDAR board pose (the SVD rigid fit of its circle
+    centres, Eqs. (F.6)-(F.10)). Under the stated noise the 8 residual coordinates have the covariance
+
+    * LiDAR: each hole centre's covariance from its edge points at their stated sigma (known-radius circle fit,
+      points sharing a column gap as one) plus a systematic ``floor_m`` in the plane, carried through the rigid
+      fit (its hat matrix) and projected;
+    * extrinsic: the covariance of the extrinsic from the other poses with every residual group at its stated
+      sigma (no variance components, no chi-square scaling: the inverse of the Schur complements of ``J^T J``
+      summed over the other poses), projected;
+    * image: each centre's own 1-sigma (``ImageHoles.sigma_px``).
+
+    ``d2_k = e^T S^-1 e`` is then chi-square with 8 degrees of freedom; a pose is inconsistent when ``d2_k``
+    exceeds the ``1 - false_alarm / K`` quantile (Bonferroni over the K poses). Unlike the fitted sigmas, whose
+    variance components grow with the residual scatter, this prediction does not adapt to a model error: a lens
+    distortion or a board thickness that the poses do not have shows up as a residual several times the
+    predicted one.
+
+    Parameters
+    ----------
+    obs : list of PoseObservation
+        The poses ``res`` was fitted to.
+    target : CircleTarget
+        The board.
+    intr : CameraIntrinsics
+        The camera.
+    res : JointResult
+        The joint solution over all of ``obs``.
+    loo : dict
+        Index -> (4, 4) leave-one-pose-out extrinsic (:func:`leave_one_out`).
+    false_alarm : float
+        Probability of flagging any of the K consistent poses.
+    floor_m : float
+        Systematic in-plane 1-sigma of a LiDAR hole centre, m (:data:`LIDAR_CENTRE_FLOOR_M`).
+
+    Returns
+    -------
+    dict
+        ``residual_px`` (index -> RMS residual of the 4 centres, px), ``expected_px`` (index -> RMS residual the
+        stated noise predicts, px), ``d2`` (index -> chi-square statistic), ``threshold`` (the chi-square
+        quantile), ``inconsistent`` (list of indices).
+    """
+    from scipy.stats import chi2
+
+    K = len(obs)
+    if K < 2 or set(loo) - set(range(K)):
+        raise FusionError(f"loo must map pose indices 0..{K - 1} (at least two poses), got {sorted(loo)}")
+    if not (0 < false_alarm < 1):
+        raise FusionError(f"false_alarm must be in (0, 1), got {false_alarm!r}")
+    # stated-noise information of the extrinsic per pose (Schur complement on the extrinsic)
+    pb = _Problem(obs, target, intr, res.T_cam_lidar, res.T_lidar_target)
+    pb.scales = np.ones(len(_GROUPS))
+    J = pb.jacobian(np.zeros(pb.n))
+    off = np.cumsum([0] + [sum(s) for s in pb.sizes])
+    S = []
+    for j in range(K):
+        B = J[off[j]:off[j + 1]][:, np.r_[0:6, 6 + 6 * j:12 + 6 * j]].toarray()
+        A = B.T @ B
+        S.append(A[:6, :6] - A[:6, 6:] @ np.linalg.solve(A[6:, 6:], A[6:, :6]))
+    cB = target.centres()
+    n = len(cB)
+    # hat matrix of the rigid fit of n points (small motions about the fitted pose)
+    thr = float(chi2.ppf(1 - false_alarm / K, 2 * n))
+    out = {"residual_px": {}, "expected_px": {}, "d2": {}, "threshold": thr, "inconsistent": []}
+    for k, T_k in sorted(loo.items()):
+        o = obs[k]
+        T_lb = o.T_lidar_target0
+        P = transform_points(T_lb, cB)                               # predicted centres {L}
+        A = np.zeros((3 * n, 6))
+        rel = P - P.mean(axis=0)
+        for i in range(n):
+            A[3 * i:3 * i + 3, :3] = -np.array([[0, -rel[i, 2], rel[i, 1]], [rel[i, 2], 0, -rel[i, 0]],
+                                                [-rel[i, 1], rel[i, 0], 0]])
+            A[3 * i:3 * i + 3, 3:] = np.eye(3)
+        H = A @ np.linalg.solve(A.T @ A, A.T)
+        C_meas = np.zeros((3 * n, 3 * n))
+        for i in range(n):
+            C_meas[3 * i:3 * i + 3, 3 * i:3 * i + 3] = _circle_centre_cov(o, i, floor_m)
+        C_P = H @ C_meas @ H.T
+        Rk, tk = T_k[:3, :3], T_k[:3, 3]
+
+        def pix_pts(x):
+            return project_points(transform_points(T_k, x.reshape(n, 3)), intr)
+
+        def pix_ext(x):
+            Tn = make_transform(_rotations(x[None, :3])[0] @ Rk, tk + x[3:])
+            return project_points(transform_points(Tn, P), intr)
+
+        JL = _pixel_jacobian(pix_pts, P.ravel())
+        JE = _pixel_jacobian(pix_ext, np.zeros(6))
+        others = [j for j in range(K) if j != k]
+        C_E = np.linalg.inv(sum(S[j] for j in others))
+        sig_c = np.repeat(np.asarray(o.image.sigma_px, float), 2)
+        Cov = JL @ C_P @ JL.T + JE @ C_E @ JE.T + np.diag(sig_c ** 2)
+        e = (pix_pts(P.ravel()) - o.image.centres).ravel()
+        d2 = float(e @ np.linalg.solve(Cov, e))
+        out["residual_px"][k] = float(np.sqrt(np.mean(np.sum(e.reshape(n, 2) ** 2, axis=1))))
+        out["expected_px"][k] = float(np.sqrt(np.trace(Cov) / n))
+        out["d2"][k] = d2
+        if d2 > thr:
+            out["inconsistent"].append(k)
+    return out
 
 
 def quality_checks(T_cam_lidar, obs: PoseObservation, intr: CameraIntrinsics, target: CircleTarget) -> dict:

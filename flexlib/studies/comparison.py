@@ -22,7 +22,8 @@ Methods and their resolution ``n``:
 
 Measured: the first three natural frequencies (gravity pre-stress left out, as in the TMM and FE references) and
 the static tip deflection under gravity (linear theory), each as the relative error against the TMM reference,
-versus degrees of freedom. Cost is counted in DOF (no wall times here: they go to ``benchmarks/bench_tmm.py``).
+versus degrees of freedom. Cost is counted in DOF in the tables; wall times are measured by :func:`time_tmm_vs_fem`
+(the A notebook prints and asserts the ratio of one run, no tracked table holds it) and ``benchmarks/bench_tmm.py``.
 """
 from __future__ import annotations
 
@@ -35,11 +36,15 @@ import scipy.linalg as sl
 from flexlib.lab import GRAVITY
 
 __all__ = ["Structure", "structures", "reference", "lpm_chain_matrices", "lpm_result", "amm_result", "fem_result",
-           "convergence", "winners", "pulse_response", "method_evidence", "plot_convergence", "plot_pulse", "N_FREQ",
-           "RESOLUTIONS"]
+           "convergence", "winners", "fem_from_above", "time_tmm_vs_fem", "pulse_response", "method_evidence",
+           "plot_convergence", "plot_pulse", "N_FREQ", "RESOLUTIONS", "ROUNDOFF_RTOL"]
 
 #: Number of natural frequencies compared.
 N_FREQ = 3
+#: Relative eigen-solver round-off allowed when an FE frequency is compared with the TMM reference (the FE solve
+#: of the finest meshes agrees with the TMM to ~1e-9; a frequency more than this below the reference is a real
+#: under-estimate).
+ROUNDOFF_RTOL = 1e-7
 #: Resolutions per method (full run); the fast run uses every other entry.
 RESOLUTIONS = {"LPM": (3, 4, 6, 8, 12, 16, 24, 32, 48, 64), "AMM": (1, 2, 3, 4, 5, 6),
                "FEM": (1, 2, 3, 4, 6, 8, 12)}
@@ -463,6 +468,112 @@ def winners(conv, tol: float = 0.01):
     return out
 
 
+def fem_from_above(conv, rtol: float = ROUNDOFF_RTOL) -> dict:
+    """Does the FEM converge to the TMM reference from above (a stiffer model), on signed errors?
+
+    Beyond the thesis (the evidence for the FEM disadvantage (a) of Sec. A.2.1.3, "an over-estimated stiffness
+    matrix"). With consistent mass matrices the Rayleigh-Ritz bound puts every FE frequency at or above the exact
+    one, and refining the mesh lowers it. Both are tested on the signed relative error
+    ``f_FEM / f_TMM - 1`` recomputed from the frequencies (``conv``'s ``err_f*`` columns are absolute values):
+
+    ``above``       every FE frequency of every run is at least ``-rtol`` (eigen-solver round-off) above the TMM;
+    ``decreasing``  per structure and frequency, the signed error does not grow as elements are added (to
+                    ``rtol``).
+
+    Either can fail: an FE model with lumped masses, a wrong element matrix or a wrong reference gives frequencies
+    below the reference or errors that do not shrink (``tests/test_comparison.py`` builds such tables).
+
+    Parameters
+    ----------
+    conv : pandas.DataFrame
+        From :func:`convergence` (``structure, method, n, f1_hz..``; one ``TMM`` row per structure).
+    rtol : float
+        Relative round-off tolerance.
+
+    Returns
+    -------
+    dict
+        ``above`` (bool), ``decreasing`` (bool), ``min_signed_err`` (float, the most negative signed error),
+        ``max_signed_err`` (float) and ``signed`` (DataFrame: ``structure, n, dof, s1..`` signed errors).
+    """
+    import pandas as pd
+
+    cols = [c for c in conv.columns if c.startswith("f") and c.endswith("_hz")]
+    ref = conv[conv["method"] == "TMM"].set_index("structure")
+    fe = conv[conv["method"] == "FEM"].sort_values(["structure", "n"])
+    if fe.empty:
+        raise ValueError("conv has no FEM rows")
+    missing = set(fe["structure"]) - set(ref.index)
+    if missing:
+        raise ValueError(f"conv has no TMM reference for {sorted(missing)}")
+    signed = pd.DataFrame({"structure": fe["structure"].to_numpy(), "n": fe["n"].to_numpy(),
+                           "dof": fe["dof"].to_numpy()})
+    for j, c in enumerate(cols):
+        signed[f"s{j + 1}"] = fe[c].to_numpy() / ref.loc[fe["structure"], c].to_numpy() - 1.0
+    s_cols = [f"s{j + 1}" for j in range(len(cols))]
+    vals = signed[s_cols].to_numpy()
+    above = bool(np.all(vals >= -rtol))
+    decreasing = all(bool(np.all(np.diff(g[c].to_numpy()) <= rtol)) for _, g in signed.groupby("structure")
+                     for c in s_cols)
+    return {"above": above, "decreasing": decreasing, "min_signed_err": float(vals.min()),
+            "max_signed_err": float(vals.max()), "signed": signed}
+
+
+def time_tmm_vs_fem(win, repeat: int = 5) -> "pandas.DataFrame":
+    """Wall time of the TMM frequency root search against the FE eigen-solve, in one run (beyond the thesis).
+
+    For each structure: the TMM reference (:func:`reference`: bracketed roots of the frequency determinant,
+    Wittrick-Williams certified, plus the static deflection) against the FEM (:func:`fem_result`: assembly, one
+    generalised eigen-solve and one static solve) at the resolution that reaches 1 % on frequencies and statics
+    (``win``'s ``n_both``). The best of ``repeat`` runs each, after one warm-up call. The ratio, not the
+    milliseconds, is the result: both run in the same process moments apart. Nothing here is written to a
+    tracked table (wall times vary from run to run); the A notebook prints and asserts the ratio.
+
+    This times frequency root-finding only. The claim of Sec. A.2.1.4 (d), that small matrices "significantly
+    increase the computational speed" [67], is about the discrete-time TMM (DT-TMM) for multibody time-domain
+    simulation, which the workbook does not implement.
+
+    Parameters
+    ----------
+    win : pandas.DataFrame
+        From :func:`winners`.
+    repeat : int
+        Timed runs per method (the best counts).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``structure, n_fem, dof_fem, tmm_ms, fem_ms, ratio`` (ratio = TMM time / FEM time).
+    """
+    import time
+
+    import pandas as pd
+
+    if repeat < 1:
+        raise ValueError(f"repeat must be >= 1, got {repeat}")
+
+    def best(fn):
+        fn()
+        out = float("inf")
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            fn()
+            out = min(out, time.perf_counter() - t0)
+        return out
+
+    w = win.set_index(["structure", "method"])
+    rows = []
+    for name, s in structures().items():
+        if (name, "FEM") not in w.index or w.loc[(name, "FEM"), "n_both"] == "":
+            continue
+        n = int(w.loc[(name, "FEM"), "n_both"])
+        t_tmm = best(lambda: reference(s))
+        t_fem = best(lambda: fem_result(s, n))
+        rows.append({"structure": name, "n_fem": n, "dof_fem": int(w.loc[(name, "FEM"), "dof_both"]),
+                     "tmm_ms": 1e3 * t_tmm, "fem_ms": 1e3 * t_fem, "ratio": t_tmm / t_fem})
+    return pd.DataFrame(rows)
+
+
 # ------------------------------------------------------------------------------------------- dynamic case
 def pulse_response(n_modes: int = 3, n_elements: int = 12, t_end: float = 2.0, dt: float = 1e-3,
                    torque_nm: float = 20.0, pulse_s: float = 0.05):
@@ -551,10 +662,8 @@ def method_evidence(conv, win):
         return "not reached" if v == "" else str(v)
 
     lpm_err = conv[(conv["method"] == "LPM")].groupby("structure")["max_err_f"].min()
-    fem_freq = conv[conv["method"] == "FEM"]
-    fem_above = bool(np.all(fem_freq[[f"err_f{j + 1}" for j in range(N_FREQ)]].to_numpy() >= 0))
-    fem_up = bool(np.all(fem_freq["f1_hz"].to_numpy() >= conv[(conv["method"] == "TMM")].set_index("structure")
-                         .loc[fem_freq["structure"], "f1_hz"].to_numpy() * (1 - 1e-9)))
+    up = fem_from_above(conv)
+    fem_ok = up["above"] and up["decreasing"]
     ev = {
         ("LPM", "disadvantage", "a"): (
             "DOF to reach 1 % (frequencies and static): " + ", ".join(f"{s} {dof(s, 'LPM')}" for s in
@@ -571,18 +680,23 @@ def method_evidence(conv, win):
         ("AMM", "advantage", "a"): ("single links: the clamped-mass frequencies are the model's own constants "
                                     "(exact by construction)", "agrees"),
         ("FEM", "advantage", "a"): ("FE DOFs are nodal displacements and slopes", "agrees (by construction)"),
-        ("FEM", "disadvantage", "a"): ("FE frequencies lie above the reference (stiffer) in every run: "
-                                       + str(fem_up and fem_above), "agrees" if fem_up else "contradicts"),
+        ("FEM", "disadvantage", "a"): (
+            f"signed error f_FEM/f_TMM - 1 of the first {N_FREQ} frequencies, every run: at or above the reference "
+            f"(to {ROUNDOFF_RTOL:.0e}, round-off): {up['above']}; shrinking as elements are added: "
+            f"{up['decreasing']} (largest {up['max_signed_err']:.1e})",
+            "agrees on the stiffness (FE frequencies converge from above); the closed-loop instability is not "
+            "measurable here" if fem_ok else "contradicts: FE frequencies do not converge from above"),
         ("FEM", "disadvantage", "b"): ("FEM DOF to reach 1 %: " + ", ".join(f"{s} {dof(s, 'FEM')}" for s in
                                                                             ("B_beam", "link3", "arm")),
                                        "agrees: more DOF than AMM for the same accuracy"),
         ("FEM", "disadvantage", "c"): ("frequencies come from an eigen-solve of the assembled matrices",
                                        "agrees"),
-        ("TMM", "advantage", "d"): ("matrices stay 4x4 whatever the number of elements (agrees), but the root "
-                                    "search costs about 60 (n+1) determinant evaluations plus Wittrick-Williams "
-                                    "counts, far more operations than one eigen-solve of the 6-8 DOF FE model "
-                                    "that reaches 1 % here (wall times: benchmarks/bench_tmm.py)",
-                                    "agrees on matrix size; contradicts 'faster' for these small structures"),
+        ("TMM", "advantage", "d"): ("matrices stay 4x4 whatever the number of elements; the speed-up is claimed "
+                                    "for the discrete-time TMM in multibody time-domain simulation [67], which the "
+                                    "workbook does not implement. For frequency root-finding the A notebook times "
+                                    "the TMM against the FE eigen-solve in the same run (time_tmm_vs_fem; ratio "
+                                    "printed and asserted there, not tabled: wall times vary)",
+                                    "agrees on matrix size; speed of DT-TMM simulation not measurable here"),
         ("TMM", "advantage", "a"): ("no truncation: the TMM gives every requested frequency exactly (certified by "
                                     "the Wittrick-Williams count)", "agrees"),
         ("TMM", "disadvantage", "text2"): ("the comparison's dynamic case uses AMM and FEM; the TMM here gives "

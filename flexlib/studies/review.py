@@ -28,7 +28,8 @@ import numpy as np
 
 __all__ = ["CatalogueError", "N_REFS", "SECTIONS", "SCHEMA", "load_table", "catalogue", "studies", "methods",
            "method_properties", "techniques", "technique_properties", "problems", "regimes", "model_types",
-           "methods_table", "techniques_problems_table", "studies_table", "statements_table", "counts",
+           "methods_table", "techniques_problems_table", "studies_table", "statements_table", "statement_claims",
+           "counts",
            "draw_fig_a1", "catalogue_root"]
 
 #: Highest reference number of Paper A (references are cited as [1] .. [159]).
@@ -583,6 +584,97 @@ def statements_table(root=None):
          "not supported by the studies the section cites (the claim may refer to the wider literature)"),
     ]
     return pd.DataFrame(rows, columns=["statement", "where", "catalogue_counts", "verdict"])
+
+
+#: Share of the review's cited studies below which the workbook reads "limited research" (the text gives none).
+LIMITED_SHARE = 0.10
+
+
+def statement_claims(root=None) -> list:
+    """The review's statements of :func:`statements_table` as claim rows for :class:`flexlib.workbook.Claims`.
+
+    Beyond the thesis. Each statement becomes one claim, or two where one part can be counted in the catalogue and
+    the other cannot (the review's "recent" and "trend" need publication years, which its text does not give;
+    "planar" is stated for too few studies). The checks are computed from :func:`counts`; a part that cannot be
+    counted has no check, so its verdict is ``not testable here`` with the reason. Every count is within the
+    review's own sample (its citations), not the wider literature.
+
+    Parameters
+    ----------
+    root : path-like, optional
+        Folder of the CSVs.
+
+    Returns
+    -------
+    list of dict
+        Keyword arguments of :meth:`flexlib.workbook.Claims.add` (``claim, where, evidence, checks, why``).
+    """
+    c = counts(root)
+    n12, n3, nl = c["studies_1_or_2_links"], c["studies_3plus_links"], c["studies_links_stated"]
+    npl, n3d = c["studies_planar_stated"], c["studies_3D_stated"]
+    mb, mf = c["model_based_studies"], c["model_free_studies"]
+    models = {k[6:]: v for k, v in c.items() if k.startswith("model_") and not k.startswith("model_based")
+              and not k.startswith("model_free")}
+    top = max(models, key=models.get)
+    others = max(v for k, v in models.items() if k != "AMM")
+    n_ctl, n_st = c["control_studies"], c["studies"]
+    sample = "in the review's own citations"
+    return [
+        dict(claim="most studies are limited to single-link and two-link manipulators", where="A.4; Sec. 1.2",
+             evidence=f"links stated for {nl} studies: {n12} with 1-2 links, {n3} with 3 or more",
+             checks={"1-2 link studies > half of those stating the link count": n12 > nl / 2},
+             why=f"counted {sample}"),
+        dict(claim="most studies are limited to planar manipulators", where="A.4; Sec. 1.2",
+             evidence=f"planar stated for {npl} studies, 3D for {n3d}, neither for {n_st - npl - n3d} of {n_st}",
+             checks={}, why=f"the text states planar or 3D for only {npl + n3d} of {n_st} cited studies"),
+        dict(claim="model-free control methods are used more often than model-based ones", where="A.4; Sec. 1.2",
+             evidence=f"studies with a technique in A.3.2 (model-free): {mf}; in A.3.1 (model-based): {mb}; "
+                      f"in both: {c['both_sections']}",
+             checks={"model-free studies > model-based studies": mf > mb},
+             why=f"counted {sample}; the section a study is cited in decides its class"),
+        dict(claim="research on FLMs undergoing large deflection is limited", where="A.4",
+             evidence=f"large-deflection studies: {c['large_deflection_studies']} of {n_st} cited studies "
+                      f"({100 * c['large_deflection_studies'] / n_st:.1f} %)",
+             checks={f"large-deflection studies < {100 * LIMITED_SHARE:.0f} % of the cited studies (the "
+                     f"workbook's reading of 'limited')": c["large_deflection_studies"] < LIMITED_SHARE * n_st},
+             why=f"the text gives no threshold for 'limited'; counted {sample}"),
+        dict(claim="most standard modelling approaches assume small deflections", where="A.2.3",
+             evidence=f"small deflection stated for {c['small_deflection_stated']} study",
+             checks={}, why="the text states the deflection regime of too few studies to count"),
+        dict(claim="the majority of works rely on ODE models (LPM, AMM, FEM)", where="A.2.4",
+             evidence=f"LPM/AMM/FEM studies: {c['ode_model_studies']}; PDE or ODE-PDE studies: "
+                      f"{c['pde_model_studies']}",
+             checks={"ODE-model studies > PDE and ODE-PDE studies": c["ode_model_studies"] > c["pde_model_studies"]},
+             why=f"counted {sample} (studies naming a model)"),
+        dict(claim="AMM is more widely used than the other modelling methods", where="Sec. 2.1.2",
+             evidence="; ".join(f"{k}: {v}" for k, v in sorted(models.items())),
+             checks={f"AMM is the most frequent model ({models['AMM']} against at most {others})": top == "AMM"},
+             why=f"counted {sample}"),
+        dict(claim="many control techniques are based on neural networks and other learning algorithms",
+             where="A.4",
+             evidence=f"studies with intelligent or iterative-learning control: {c['learning_based_studies']} of "
+                      f"{n_ctl} control studies",
+             checks={"learning-based studies >= a quarter of the control studies (the workbook's 'many')":
+                     c["learning_based_studies"] >= n_ctl / 4},
+             why=f"no threshold for 'many' in the text; counted {sample}"),
+        dict(claim="the learning-based control techniques are recent", where="A.4",
+             evidence=f"{c['learning_based_studies']} learning-based studies; no publication years in the text",
+             checks={}, why="the text gives no publication years (it has no bibliography)"),
+        dict(claim="combining two or more control techniques is common", where="A.3.2; A.4",
+             evidence=f"control studies naming two or more techniques: {c['combined_technique_studies']} of {n_ctl}",
+             checks={"combined-technique studies > half of the control studies":
+                     c["combined_technique_studies"] > n_ctl / 2},
+             why=f"counted {sample}"),
+        dict(claim="combining control techniques is a trend (increasing over time)", where="A.3.2; A.4",
+             evidence=f"{c['combined_technique_studies']} combined-technique studies; no publication years",
+             checks={}, why="a trend needs publication years, which the text does not give"),
+        dict(claim="most model-based controllers use system identification", where="A.3.1",
+             evidence=f"A.3.1 studies using identification: {c['identification_studies']} of "
+                      f"{c['model_based_control_studies']}",
+             checks={"identification studies > half of the A.3.1 control studies":
+                     c["identification_studies"] > c["model_based_control_studies"] / 2},
+             why="not so among the studies A.3.1 cites; the claim may refer to the wider literature"),
+    ]
 
 
 # ------------------------------------------------------------------------------------------------- Fig. A.1
