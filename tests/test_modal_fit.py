@@ -50,3 +50,40 @@ def test_daisy_record_is_antiperiodic_and_two_modes_fit():
     assert best == 4 and table.set_index("order").loc[4, "fit_validation_pct"] > 90
     f, z = mf.modes_from_poles(models[4].poles)
     assert f.size == 2 and np.all(z < 0.02)
+
+
+def test_moesp_recovers_known_modes_and_agrees_with_the_frf_fit():
+    true, u, y = _synthetic()
+    uu, yy = np.concatenate([u, u]), np.concatenate([y, y])          # two periods of the steady state
+    ss = mf.moesp(uu, yy, 4)
+    f, z = mf.modes_from_poles(ss.poles)
+    np.testing.assert_allclose(f, true.f, rtol=1e-6)
+    np.testing.assert_allclose(z, true.zeta, rtol=1e-4)
+    assert ss.singular_values[4] < 1e-6 * ss.singular_values[3]      # noise-free: an exact order-4 gap
+    fg = np.linspace(0.01, 0.2, 50)
+    np.testing.assert_allclose(ss.frf(fg), true.frf(fg), rtol=1e-5, atol=1e-8)
+    # with output noise it still agrees with the |U|-weighted FRF fit of the same data
+    rng = np.random.default_rng(1)
+    yn = y + 0.01 * np.std(y) * rng.standard_normal(y.size)
+    ssn = mf.moesp(np.concatenate([u, u]), np.concatenate([yn, yn]), 4)
+    _, best, models = mf.select_order(u, yn, orders=(4,))
+    fr, zr = mf.modes_from_poles(models[4].poles)
+    fs, zs = mf.modes_from_poles(ssn.poles)
+    np.testing.assert_allclose(fs, fr, rtol=1e-3)
+    np.testing.assert_allclose(zs, zr, rtol=0.1)
+    with pytest.raises(ValueError, match="order"):
+        mf.moesp(uu, yy, 20, block_rows=15)
+    with pytest.raises(ValueError, match="length"):
+        mf.moesp(uu[:40], yy[:40], 4, block_rows=15)
+
+
+def test_daisy_first_mode_damping_is_a_range():
+    u, y = mf.load_daisy()
+    var = mf.daisy_variants(u, y)
+    assert len(var) == 11 and var.f1.between(0.057, 0.059).all() and var.f2.between(0.126, 0.128).all()
+    assert var.zeta2.max() / var.zeta2.min() < 1.15                  # the second mode's damping is fixed
+    assert var.zeta1.max() / var.zeta1.min() > 3                     # the first mode's is not (issue 19)
+    res = mf.identify_daisy()
+    m = res["modes"]
+    assert {"zeta_min", "zeta_max"} <= set(m.columns)
+    assert (m.zeta_min <= m.zeta + 1e-12).all() and (m.zeta <= m.zeta_max + 1e-12).all()

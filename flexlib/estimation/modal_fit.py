@@ -8,16 +8,29 @@ Method (and why)
 ----------------
 The excitation is periodic over the record with only odd harmonics, so each half-record is the sign-flipped copy
 of the other (``x[n + 512] = -x[n]`` up to noise). The FRF at the excited bins is therefore leakage-free when a
-half is extended antiperiodically to a full period (:func:`half_period_frf`). Time-domain ERA
-(``control.markov`` + ``control.eigensys_realization`` of python-control 0.10.2) was tried first: the excitation
-is band-limited (no power above about 0.2 cycles/sample and none at even bins), the least-squares Markov
-parameters are ill-conditioned and the realisations had unstable poles and held-out fits below 50 %
-(:func:`era_attempt` records this). So the identification is an FRF fit: a discrete-time rational model
-``B(z^-1)/A(z^-1)`` by Sanathanan-Koerner iterations (linear least squares), refined by
-:func:`scipy.optimize.least_squares` on the complex FRF error (:func:`fit_rational`). The order is chosen by a stated
-criterion: the smallest order whose held-out fit (the other half-record) is within 1 percentage point of the best
-(:func:`select_order`). Then a modal model of Paper C's kind — a sum of lightly damped second-order sections plus
-a feedthrough — is fitted the same way (:func:`fit_modal`) and compared.
+half is extended antiperiodically to a full period (:func:`half_period_frf`). The identification is an FRF fit: a
+discrete-time rational model ``B(z^-1)/A(z^-1)`` by Sanathanan-Koerner iterations (linear least squares), refined
+by :func:`scipy.optimize.least_squares` on the complex FRF error weighted by the input amplitude ``|U|``
+(:func:`fit_rational`; ``|U| |G - G_hat| = |Y - G_hat U|``, the output error, so a bin the input barely excites
+counts little instead of being dropped by a threshold). The order is chosen by a stated criterion: the smallest
+order whose held-out fit (the other half-record) is within 1 percentage point of the best (:func:`select_order`).
+Then a modal model of Paper C's kind — a sum of lightly damped second-order sections plus a feedthrough — is
+fitted the same way (:func:`fit_modal`) and compared, and an order-4 subspace model (PO-MOESP, :func:`moesp`; no
+maintained Python subspace-identification library is installed here, so it is written out and tested on a
+simulated system) is fitted in the time domain, as SLICOT's own demonstration ``slidemo1.m`` does on these data.
+
+How well the record fixes each damping ratio: :func:`daisy_variants` repeats the order-4 fit on the first half,
+the second half and the whole record, with the ``|U|`` weighting and with 5 % and 2 % input thresholds (the
+earlier set-up), plus the subspace fit. The second mode's damping agrees between them; the first mode's does not
+(the input spectrum dips at that resonance, so its peak rests on a few weakly excited bins), and is reported as a
+range (``zeta_min``, ``zeta_max``).
+
+Time-domain ERA as set up in :func:`era_attempt` — python-control 0.10.2's ``control.markov`` (least-squares
+estimate of 100 Markov parameters from the first half-record repeated periodically) followed by
+``control.eigensys_realization`` — gives realisations with unstable poles and held-out fits below 50 % on this
+band-limited input (no power above about 0.2 cycles/sample, none at even bins): that Markov-parameter estimate is
+ill-conditioned. The subspace fit on the same data is stable and fits the held-out half to about 95 %, so the
+failure belongs to this ERA set-up, not to realisation-based identification of this record.
 
 Frequencies are in cycles/sample (``f_hz = f_cycles_per_sample / T_s`` for any assumed sample time ``T_s``);
 damping ratios from ``s = ln(z) / T_s`` do not depend on ``T_s``.
@@ -32,9 +45,13 @@ from scipy.optimize import least_squares
 
 from flexlib.checks import count as _count
 
-__all__ = ["DAISY", "load_daisy", "half_period_frf", "RationalModel", "fit_rational", "select_order", "fit_modal",
-           "ModalModel", "predict_periodic", "fit_percent", "modes_from_poles", "era_attempt", "identify_daisy",
-           "plot_frf"]
+__all__ = ["DAISY", "load_daisy", "half_period_frf", "full_record_frf", "RationalModel", "fit_rational",
+           "select_order", "fit_modal", "ModalModel", "SubspaceModel", "moesp", "predict_periodic", "fit_percent",
+           "modes_from_poles", "era_attempt", "daisy_variants", "identify_daisy", "plot_frf", "MOESP_BLOCK_ROWS"]
+
+#: Block rows of the PO-MOESP Hankel matrices (past and future horizons; the order-4 gap in the singular values
+#: is clear for 10..30 on DaISy 96-009, and the modes move within the spread of :func:`daisy_variants`).
+MOESP_BLOCK_ROWS = 15
 
 DAISY = "A_daisy_robot_arm"
 
@@ -95,6 +112,39 @@ def half_period_frf(u, y, half: int):
 def _excited(U, rel: float = 0.05):
     p = np.abs(U)
     return p > rel * p.max()
+
+
+def _u_weight(U):
+    """Weights ``|U| / max |U|``: the FRF error times them is the output error ``|Y - G_hat U|`` (scaled)."""
+    p = np.abs(np.asarray(U))
+    return p / p.max()
+
+
+def full_record_frf(u, y):
+    """FRF at the excited odd bins from the whole record taken as one period (beyond the thesis).
+
+    With ``x[n + h] = -x[n]`` the odd bins of the full record are the sum of the two half-records' spectra, so
+    this FRF is the ratio of the averaged spectra.
+
+    Parameters
+    ----------
+    u, y : array_like (N,)
+        Input and output of the full record (N even).
+
+    Returns
+    -------
+    f, G, U : ndarray
+        As :func:`half_period_frf`.
+    """
+    u = np.asarray(u, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if u.shape != y.shape or u.ndim != 1 or u.size % 2:
+        raise ValueError(f"u and y must be 1-D arrays of the same even length, got {u.shape}, {y.shape}")
+    N = u.size
+    Uf, Yf = np.fft.rfft(u), np.fft.rfft(y)
+    k = np.arange(1, N // 2, 2)
+    k = k[np.abs(Uf[k]) > 1e-9 * np.abs(Uf[k]).max()]
+    return k / N, Yf[k] / Uf[k], Uf[k]
 
 
 @dataclass(frozen=True)
@@ -257,6 +307,7 @@ def select_order(u, y, orders=(2, 4, 6, 8, 10, 12), tolerance_pct: float = 1.0):
     Beyond the thesis.
 
     Criterion: the smallest order whose held-out fit is within ``tolerance_pct`` points of the best held-out fit.
+    Every excited bin enters, weighted by the input amplitude ``|U|`` (the output error).
 
     Parameters
     ----------
@@ -282,10 +333,10 @@ def select_order(u, y, orders=(2, 4, 6, 8, 10, 12), tolerance_pct: float = 1.0):
     y = np.asarray(y, dtype=float)
     h = u.size // 2
     f1, G1, U1 = half_period_frf(u, y, 0)
-    keep = _excited(U1)
+    w1 = _u_weight(U1)
     rows, models = [], {}
     for n in orders:
-        m = fit_rational(f1[keep], G1[keep], n)
+        m = fit_rational(f1, G1, n, weight=w1)
         models[n] = m
         est = fit_percent(y[:h], predict_periodic(m, u[:h]))
         val = fit_percent(-y[h:], predict_periodic(m, -u[h:]))
@@ -451,8 +502,171 @@ def era_attempt(u, y, orders=(2, 4, 6, 8, 10, 12), n_markov: int = 100):
     return pd.DataFrame(rows)
 
 
+@dataclass(frozen=True)
+class SubspaceModel:
+    """Discrete-time state-space model ``x+ = A x + B u, y = C x + D u`` from :func:`moesp` (beyond the thesis).
+
+    Attributes
+    ----------
+    A : ndarray (n, n)
+    B : ndarray (n,)
+    C : ndarray (n,)
+    D : float
+    singular_values : ndarray
+        Singular values of the projected Hankel matrix (normalised to the largest): the order gap.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: float
+    singular_values: np.ndarray
+
+    def frf(self, f):
+        """Frequency response ``C (zI - A)^-1 B + D`` at ``f`` cycles/sample, ``z = exp(2 pi i f)``.
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies (cycles/sample).
+
+        Returns
+        -------
+        ndarray (complex)
+        """
+        z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(f, dtype=float)))
+        n = self.A.shape[0]
+        return np.array([self.C @ np.linalg.solve(zz * np.eye(n) - self.A, self.B) + self.D for zz in z])
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of A."""
+        return np.linalg.eigvals(self.A)
+
+
+def _block_hankel(x, s: int, n_cols: int):
+    return np.array([x[i:i + n_cols] for i in range(s)])
+
+
+def moesp(u, y, order: int, block_rows: int = MOESP_BLOCK_ROWS) -> SubspaceModel:
+    """Order-``order`` subspace identification by PO-MOESP (past outputs as instruments; beyond the thesis).
+
+    Verhaegen's PO-MOESP: the LQ factorisation of the stacked block Hankel matrices ``[U_f; U_p; Y_p; Y_f]``
+    (``block_rows`` rows each) projects the future outputs onto the past data with the future inputs removed; the
+    left singular vectors of that projection span the extended observability matrix, whose first block row is C
+    and whose shift invariance gives A (least squares). With A and C fixed, B, D and the initial state enter the
+    output linearly and are fitted by least squares to the record. SISO only.
+
+    Parameters
+    ----------
+    u, y : array_like (N,)
+        Input and output (N > 4 ``block_rows``).
+    order : int
+        State dimension (1 .. ``block_rows`` - 1).
+    block_rows : int
+        Past and future horizon.
+
+    Returns
+    -------
+    SubspaceModel
+    """
+    u = np.asarray(u, dtype=float).ravel()
+    y = np.asarray(y, dtype=float).ravel()
+    s = _count("block_rows", block_rows, 2, 200)
+    n = _count("order", order, 1, s - 1)
+    if u.shape != y.shape or u.size <= 4 * s:
+        raise ValueError(f"u and y must be 1-D of the same length > 4 block_rows = {4 * s}, got {u.shape}, "
+                         f"{y.shape}")
+    N = u.size - 2 * s + 1
+    Z = np.vstack([_block_hankel(u[s:], s, N), _block_hankel(u, s, N), _block_hankel(y, s, N),
+                   _block_hankel(y[s:], s, N)])
+    L = np.linalg.qr(Z.T, mode="r").T                         # Z = L Q (LQ by QR of the transpose)
+    L32 = L[3 * s:4 * s, s:3 * s]
+    Us, S, _ = np.linalg.svd(L32)
+    G = Us[:, :n] * np.sqrt(S[:n])                            # extended observability matrix
+    C = G[0].copy()
+    A = np.linalg.lstsq(G[:-1], G[1:], rcond=None)[0]
+    # B, D, x0: y_k = C A^k x0 + sum_j C A^(k-1-j) B u_j + D u_k, linear in (x0, B, D)
+    Phi = np.zeros((u.size, 2 * n + 1))
+    Ak, Xb = np.eye(n), np.zeros((n, n))
+    for k in range(u.size):
+        Phi[k, :n] = C @ Ak
+        Phi[k, n:2 * n] = C @ Xb
+        Phi[k, 2 * n] = u[k]
+        Xb = A @ Xb + np.eye(n) * u[k]
+        Ak = A @ Ak
+    th = np.linalg.lstsq(Phi, y, rcond=None)[0]
+    return SubspaceModel(A=A, B=th[n:2 * n].copy(), C=C, D=float(th[2 * n]), singular_values=S / S[0])
+
+
+def _periodic_half(u, y, half: int, periods: int = 2):
+    """One half-record extended antiperiodically and repeated (a steady-state periodic record, no transient)."""
+    h = u.size // 2
+    sgn = 1.0 if half == 0 else -1.0
+    us, ys = sgn * u[half * h:(half + 1) * h], sgn * y[half * h:(half + 1) * h]
+    return np.concatenate([us, -us] * periods), np.concatenate([ys, -ys] * periods)
+
+
+def daisy_variants(u, y, order: int = 4):
+    """The order-``order`` DaISy fit repeated over data halves and weightings, and by PO-MOESP (beyond the thesis).
+
+    Variants: the first half, the second half and the whole record (:func:`half_period_frf`,
+    :func:`full_record_frf`), each with the ``|U|`` weighting over every excited bin and with 5 % and 2 % input
+    thresholds (unweighted, the earlier set-up); and :func:`moesp` on each half extended periodically. Held-out
+    fits are on the other half (for the whole record: none).
+
+    Parameters
+    ----------
+    u, y : array_like
+        Full record.
+    order : int
+        Model order (two modes: 4).
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``variant, data, method, f1, zeta1, f2, zeta2, ...`` (cycles/sample; one pair per mode found) and
+        ``fit_validation_pct``.
+    """
+    import pandas as pd
+
+    u = np.asarray(u, dtype=float)
+    y = np.asarray(y, dtype=float)
+    h = u.size // 2
+    rows = []
+    datasets = {"first half": half_period_frf(u, y, 0), "second half": half_period_frf(u, y, 1),
+                "whole record": full_record_frf(u, y)}
+
+    def held_out(model, data):
+        if data == "first half":
+            return fit_percent(-y[h:], predict_periodic(model, -u[h:]))
+        if data == "second half":
+            return fit_percent(y[:h], predict_periodic(model, u[:h]))
+        return float("nan")
+
+    def row(variant, data, method, model, poles):
+        f, z = modes_from_poles(poles)
+        r = {"variant": variant, "data": data, "method": method}
+        for k, (fk, zk) in enumerate(zip(f, z)):
+            r[f"f{k + 1}"], r[f"zeta{k + 1}"] = float(fk), float(zk)
+        r["fit_validation_pct"] = held_out(model, data)
+        return r
+
+    for data, (f, G, U) in datasets.items():
+        m = fit_rational(f, G, order, weight=_u_weight(U))
+        rows.append(row(f"{data}, |U| weight", data, f"rational order {order}", m, m.poles))
+        for rel in (0.05, 0.02):
+            keep = _excited(U, rel)
+            m = fit_rational(f[keep], G[keep], order)
+            rows.append(row(f"{data}, {100 * rel:.0f} % threshold", data, f"rational order {order}", m, m.poles))
+    for half, data in ((0, "first half"), (1, "second half")):
+        ss = moesp(*_periodic_half(u, y, half), order)
+        rows.append(row(f"{data}, PO-MOESP", data, f"subspace order {order}", ss, ss.poles))
+    return pd.DataFrame(rows)
+
+
 def identify_daisy(orders=(2, 4, 6, 8, 10, 12)):
-    """The full DaISy 96-009 identification: order table, modes of the chosen model and of the modal model.
+    """The full DaISy 96-009 identification: order table, modes of the chosen model, the modal and subspace models.
 
     Beyond the thesis (the modal model is of the kind of Paper C, Sec. C.4.3).
 
@@ -465,8 +679,10 @@ def identify_daisy(orders=(2, 4, 6, 8, 10, 12)):
     -------
     dict
         ``orders`` (DataFrame), ``best`` (int), ``rational`` (RationalModel), ``modal`` (ModalModel),
-        ``modes`` (DataFrame with ``mode, f_cycles_per_sample, zeta, method``), ``fits`` (DataFrame of held-out
-        fits), ``frf`` (f, G of both halves), ``u``, ``y``.
+        ``subspace`` (SubspaceModel), ``modes`` (DataFrame ``mode, f_cycles_per_sample, zeta, zeta_min,
+        zeta_max, method``: each mode's damping from each model fitted to the first half, with the range over
+        :func:`daisy_variants`), ``variants`` (that DataFrame), ``fits`` (DataFrame of held-out fits), ``frf``
+        (f, G of both halves and the |U| weights of the first), ``u``, ``y``.
     """
     import pandas as pd
 
@@ -476,21 +692,30 @@ def identify_daisy(orders=(2, 4, 6, 8, 10, 12)):
     f_r, z_r = modes_from_poles(rat.poles)
     f1, G1, U1 = half_period_frf(u, y, 0)
     f2, G2, U2 = half_period_frf(u, y, 1)
-    keep = _excited(U1)
-    modal = fit_modal(f1[keep], G1[keep], f_r, z_r)
+    w1 = _u_weight(U1)
+    modal = fit_modal(f1, G1, f_r, z_r, weight=w1)
+    sub = moesp(*_periodic_half(u, y, 0), best)
+    f_s, z_s = modes_from_poles(sub.poles)
+    var = daisy_variants(u, y, best)
     h = u.size // 2
-    rows = [{"mode": k + 1, "f_cycles_per_sample": f, "zeta": z, "method": f"FRF rational fit order {best}"}
-            for k, (f, z) in enumerate(zip(f_r, z_r))]
-    rows += [{"mode": k + 1, "f_cycles_per_sample": f, "zeta": z, "method": f"modal model {modal.f.size} modes"}
-             for k, (f, z) in enumerate(zip(modal.f, modal.zeta))]
+    rows = []
+    for name, (fs, zs) in ((f"FRF rational fit order {best}", (f_r, z_r)),
+                           (f"modal model {modal.f.size} modes", (modal.f, modal.zeta)),
+                           (f"PO-MOESP subspace order {best}", (f_s, z_s))):
+        for k, (f, z) in enumerate(zip(fs, zs)):
+            col = var.get(f"zeta{k + 1}", pd.Series(dtype=float))
+            rows.append({"mode": k + 1, "f_cycles_per_sample": f, "zeta": z, "zeta_min": float(col.min()),
+                         "zeta_max": float(col.max()), "method": name})
     fits = pd.DataFrame([
         {"model": f"rational order {best}", "fit_estimation_pct": fit_percent(y[:h], predict_periodic(rat, u[:h])),
          "fit_validation_pct": fit_percent(-y[h:], predict_periodic(rat, -u[h:]))},
         {"model": f"modal {modal.f.size} modes", "fit_estimation_pct": fit_percent(y[:h], predict_periodic(modal, u[:h])),
          "fit_validation_pct": fit_percent(-y[h:], predict_periodic(modal, -u[h:]))},
+        {"model": f"PO-MOESP order {best}", "fit_estimation_pct": fit_percent(y[:h], predict_periodic(sub, u[:h])),
+         "fit_validation_pct": fit_percent(-y[h:], predict_periodic(sub, -u[h:]))},
     ])
-    return {"orders": table, "best": best, "rational": rat, "modal": modal, "modes": pd.DataFrame(rows),
-            "fits": fits, "frf": (f1, G1, f2, G2, keep), "u": u, "y": y}
+    return {"orders": table, "best": best, "rational": rat, "modal": modal, "subspace": sub,
+            "modes": pd.DataFrame(rows), "variants": var, "fits": fits, "frf": (f1, G1, f2, G2, w1), "u": u, "y": y}
 
 
 def plot_frf(result):
@@ -507,12 +732,17 @@ def plot_frf(result):
     """
     import matplotlib.pyplot as plt
 
-    f1, G1, f2, G2, keep = result["frf"]
+    f1, G1, f2, G2, w1 = result["frf"]
+    keep = w1 > 0.02                         # bins the input excites to 2 % of its peak (the fit weighs all by |U|)
+    keep2 = np.isin(f2, f1[keep])
     fg = np.linspace(1e-4, f1[keep].max(), 4000)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6.0), sharex=True)
     a1.semilogy(f1[keep], np.abs(G1[keep]), ".", ms=3, label="FRF, half 1 (estimation)")
-    a1.semilogy(f2[keep], np.abs(G2[keep]), "x", ms=3, label="FRF, half 2 (validation)")
-    for lab_, m in ((f"rational order {result['best']}", result["rational"]), ("modal model", result["modal"])):
+    a1.semilogy(f2[keep2], np.abs(G2[keep2]), "x", ms=3, label="FRF, half 2 (validation)")
+    models = [(f"rational order {result['best']}", result["rational"]), ("modal model", result["modal"])]
+    if "subspace" in result:
+        models.append((f"PO-MOESP order {result['best']}", result["subspace"]))
+    for lab_, m in models:
         H = m.frf(fg)
         a1.semilogy(fg, np.abs(H), lw=0.9, label=lab_)
         a2.plot(fg, np.degrees(np.angle(H)), lw=0.9, label=lab_)
