@@ -239,3 +239,48 @@ def test_bad_arguments_raise_fusion_errors(tmp_path):
         real.wide_returns(scan, min_width_m=-1)
     with pytest.raises(FusionError, match="scans"):
         real.factory_board_table(scans=["99"])
+
+
+# --- the road pair's calibrations (issue 19) ---------------------------------------------------------------------
+def test_manual_result_is_upstreams_printed_result(pair, ds):
+    T, intr = real.manual_result(pair)
+    np.testing.assert_allclose(T[:3, 3], [0.0134153, -0.352602, -0.575013])      # lidar2camera/README.md
+    assert (intr.fx, intr.fy, intr.cx, intr.cy) == (2120.29, 2071.72, 949.828, 576.237)
+    assert abs(np.linalg.det(T[:3, :3]) - 1) < 1e-4
+    assert "initial values" in ds.meta["files"]["top_center_lidar-to-center_camera-extrinsic.json"]["what"]
+    # the README block is parsed, not typed in: the parser on a copy of that block gives the same numbers
+    from flexlib.ingest.sensorscalib import _manual_result
+
+    block = ("json format ***\nExtrinsic:\n[1,0,0,0.5],[0,1,0,0],[0,0,1,0],[0,0,0,1]\n\nIntrinsic:\n"
+             "[10,0,5],[0,11,6],[0,0,1]\n\nDistortion:\n[-0.1,0.2,0.001,0.002]\n")
+    got = _manual_result(block)
+    assert got["T_cam_lidar"][0][3] == 0.5 and got["K"][1][1] == 11 and got["distortion_k1_k2_p1_p2"][1] == 0.2
+    with pytest.raises(FusionError, match="json format"):
+        _manual_result("no block here")
+
+
+def test_depth_edges_and_edge_alignment(pair):
+    # a synthetic scene: one ring with a near pole in front of a wall 10 m away
+    az = np.radians(np.linspace(-10, 10, 201))
+    r = np.where(np.abs(np.degrees(az)) < 1.0, 4.0, 10.0)
+    P = np.column_stack([r * np.cos(az), r * np.sin(az), np.zeros_like(az)])
+    e = real.lidar_depth_edges(P)
+    assert set(np.abs(np.degrees(az[e])).round(1)) == {0.9}           # the pole's two sides, near returns only
+    # on the real pair: the measure falls when the extrinsic is turned
+    base = real.edge_alignment(pair, pair.T_cam_lidar, pair.intrinsics)
+    from scipy.spatial.transform import Rotation
+
+    T = pair.T_cam_lidar.copy()
+    T[:3, :3] = Rotation.from_euler("x", 1.0, degrees=True).as_matrix() @ T[:3, :3]
+    assert real.edge_alignment(pair, T, pair.intrinsics) < base - 0.02
+    with pytest.raises(FusionError, match="sigma_px"):
+        real.edge_alignment(pair, T, pair.intrinsics, sigma_px=0)
+
+
+def test_calibration_scores_side_by_side(pair):
+    df = real.road_calibration_scores(pair, angles_deg=(0.5,))
+    base = df[df.perturbation == "none"].set_index("calibration")
+    assert list(base.index) == ["initial values (shipped JSON)", "manual result (upstream README)",
+                                "workbook estimate (lane correlation)"]
+    assert base.lane_correlation.idxmax() == "workbook estimate (lane correlation)"   # what it maximised
+    assert 0 < df.attrs["angle_to_initial_deg"]["manual result (upstream README)"] < 1

@@ -523,7 +523,7 @@ class SubspaceModel:
     singular_values: np.ndarray
 
     def frf(self, f):
-        """Frequency response ``C (zI - A)^-1 B + D`` at ``f`` cycles/sample, ``z = exp(2 pi i f)``.
+        """Frequency response ``C (zI - A)^-1 B + D`` at ``f`` cycles/sample, ``z = exp(2 pi i f)`` (beyond the thesis).
 
         Parameters
         ----------

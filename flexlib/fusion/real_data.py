@@ -5,8 +5,10 @@ of the virtual lab. Two measured data sets stand beside them (stored trimmed, wi
 ``data/F_sensorscalib``):
 
 * **road pair** (``lidar2camera/manual_calib/data``): one camera image of a road crossing, the LiDAR scan taken
-  with it, the camera intrinsics and the LiDAR-to-camera extrinsic that come with them -- the fusion of
-  Sec. F.3 (Fig. F.9) on real sensors;
+  with it, the camera intrinsics and the LiDAR-to-camera extrinsic JSON that upstream's ``lidar2camera/README.md``
+  calls the *initial values* for its manual calibration tool (not a calibration result), and the result that
+  README prints for the same data (``manual_calibration_result.json``, :func:`flexlib.fusion.real_road.manual_result`)
+  -- the fusion of Sec. F.3 (Fig. F.9) on real sensors;
 * **factory scans** (``factory_calib/data/pcds``): twenty consecutive sweeps (10 Hz) of a 64-ring LiDAR in a
   factory hall with two round-hole calibration boards -- the LiDAR side of Sec. F.2.2 (plane, range edges,
   circles of known radius) on real returns.
@@ -92,7 +94,8 @@ class RoadPair(NamedTuple):
     intrinsics : CameraIntrinsics
         K and the distortion (k1, k2, p1, p2, k3 = 0) in OpenCV order; size of the image.
     T_cam_lidar : np.ndarray
-        (4, 4) extrinsic ``{}^C T_L`` as stored in the source.
+        (4, 4) extrinsic ``{}^C T_L`` as stored in the source: upstream's initial values for its manual
+        calibration tool (``lidar2camera/README.md``), not a calibration result.
     """
 
     image: np.ndarray

@@ -18,7 +18,8 @@ __all__ = ["figure_road_pair", "figure_factory"]
 def figure_road_pair(pair: RoadPair | None = None, *, save: bool = True):
     """Fig. F.9 on real data: (a) the LiDAR cloud coloured from the image, (b) the cloud on the image by range.
 
-    The fusion of Sec. F.3 (:func:`flexlib.fusion.colorize`) with the calibration that comes with the data.
+    The fusion of Sec. F.3 (:func:`flexlib.fusion.colorize`) with the extrinsic that comes with the data (upstream's
+    initial values for its manual tool; :mod:`flexlib.fusion.real_road` scores it beside the manual result).
     Saved (``save``) as ``figures/F/fig_F.9a_real.png`` and ``fig_F.9b_real.png`` by
     :func:`flexlib.fusion.save_panels`.
 

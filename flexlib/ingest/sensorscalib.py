@@ -3,7 +3,9 @@
 Recording: the camera and LiDAR data of the public calibration toolbox `PJLab-ADG/SensorsCalibration
 <https://github.com/PJLab-ADG/SensorsCalibration>`_ at commit ``7fe8d46caac040cbcd89cc65e79e5519df01bcd4``:
 the road pair of ``lidar2camera/manual_calib/data`` (one camera image, its LiDAR scan, the intrinsics and the
-LiDAR-to-camera extrinsic) and the twenty factory scans of ``factory_calib/data/pcds`` (a 64-ring LiDAR in front
+LiDAR-to-camera extrinsic that upstream's ``lidar2camera/README.md`` calls the *initial values* for its manual
+calibration tool), the manual calibration result that README prints for the same data, and the twenty factory
+scans of ``factory_calib/data/pcds`` (a 64-ring LiDAR in front
 of two round-hole boards).
 
 Licence: Apache License 2.0 (the repository's ``LICENSE`` is copied into the dataset folder); the changes made
@@ -42,6 +44,7 @@ __all__ = ["trim_sensorscalib"]
 _ROAD_DIR = "lidar2camera/manual_calib/data"
 _ROAD_FILES = ("0.png", "0.pcd", "center_camera-intrinsic.json", "top_center_lidar-to-center_camera-extrinsic.json")
 _FACTORY_DIR = "factory_calib/data/pcds"
+_MANUAL_README = "lidar2camera/README.md"
 _BOARD_SOURCES = ("factory_calib/pattern/round_hole_board.pdf", "factory_calib/src/round_hole_board/lidar_pattern.cpp",
                   "factory_calib/README.md")
 
@@ -77,6 +80,32 @@ def _resolve_commit(repo_dir, commit: str) -> str:
     return res.stdout.strip() if res.returncode == 0 else "unknown (not a git repository)"
 
 
+def _manual_result(readme: str) -> dict:
+    """The manual calibration result printed in ``lidar2camera/README.md`` (its "json format" block).
+
+    The README shows what the manual tool saves for the shipped sample (``data/0.png``, ``data/0.pcd``): an
+    extrinsic, an intrinsic matrix (the tool also adjusts fx and fy) and the distortion. Parsed, not typed in.
+    """
+    import re
+
+    block = readme.split("json format", 1)
+    if len(block) != 2:
+        raise FusionError(f"{_MANUAL_README}: no 'json format' block of the manual tool's result")
+    text = block[1]
+
+    def rows(label: str, n_rows: int, n_cols: int):
+        m = re.search(label + r":\s*((?:\[[^\]]*\],?\s*){" + str(n_rows) + "})", text)
+        if not m:
+            raise FusionError(f"{_MANUAL_README}: no {label} of {n_rows} rows in the 'json format' block")
+        vals = [[float(x) for x in r.split(",")] for r in re.findall(r"\[([^\]]*)\]", m.group(1))]
+        if len(vals) != n_rows or any(len(r) != n_cols for r in vals):
+            raise FusionError(f"{_MANUAL_README}: {label} is not {n_rows} x {n_cols}: {vals}")
+        return vals
+
+    return {"T_cam_lidar": rows("Extrinsic", 4, 4), "K": rows("Intrinsic", 3, 3),
+            "distortion_k1_k2_p1_p2": rows("Distortion", 1, 4)[0]}
+
+
 def _crop_factory(d: dict) -> np.ndarray:
     P = d["xyz"]
     rng = np.linalg.norm(P, axis=1)
@@ -110,6 +139,8 @@ def trim_sensorscalib(repo_dir, out_dir, *, commit: str = "HEAD", scans=range(1,
       is found (:func:`flexlib.fusion.find_target_plane` after :func:`wide_returns`; the holes need not be
       found), as ``factory_<k>.npz``: ``xyz`` float32, ``intensity`` uint8, ``ring`` uint8, ``t_s`` float32
       (time since the scan's first return) and ``t0_s`` (that first return's timestamp, float64);
+    * the manual calibration result that ``lidar2camera/README.md`` prints for the road pair, parsed from its
+      "json format" block into ``manual_calibration_result.json`` (extrinsic, intrinsic, distortion);
     * the repository's LICENSE, a README.md and metadata.json (citation, provenance, file schemas).
 
     Parameters
@@ -143,6 +174,11 @@ def trim_sensorscalib(repo_dir, out_dir, *, commit: str = "HEAD", scans=range(1,
     put("road_0.png", read(f"{_ROAD_DIR}/0.png"))
     for name in _ROAD_FILES[2:]:
         put(name, read(f"{_ROAD_DIR}/{name}"))
+    manual = _manual_result(read(_MANUAL_README).decode("utf-8"))
+    manual["source"] = (f"{SENSORSCALIB_REPOSITORY}, {_MANUAL_README} at commit {sha}: the result the manual tool "
+                        "saves for this road pair ('Save Image', json format block), parsed by "
+                        "flexlib.ingest.sensorscalib")
+    put("manual_calibration_result.json", (json.dumps(manual, indent=2, sort_keys=True) + "\n").encode())
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "0.pcd"
         p.write_bytes(read(f"{_ROAD_DIR}/0.pcd"))
@@ -198,7 +234,14 @@ def _metadata(sha: str, kept: list, counts: dict, road: dict) -> dict:
                                           "intensity": "uint8 (N,), 0-255"}},
              "center_camera-intrinsic.json": {"what": "cam_K (3 x 3, px) and cam_dist (k1, k2, p1, p2) as in the "
                                                       "source"},
-             "top_center_lidar-to-center_camera-extrinsic.json": {"what": "sensor_calib: 4 x 4 {}^C T_L (m)"},
+             "top_center_lidar-to-center_camera-extrinsic.json": {
+                 "what": ("sensor_calib: 4 x 4 {}^C T_L (m); upstream's lidar2camera/README.md calls this file the "
+                          "initial values of the extrinsic for its manual calibration tool, not a calibration "
+                          "result")},
+             "manual_calibration_result.json": {
+                 "what": ("the manual calibration result lidar2camera/README.md prints for this road pair: "
+                          "T_cam_lidar (4 x 4, m), K (3 x 3, px; the tool also adjusts fx, fy) and "
+                          "distortion_k1_k2_p1_p2, parsed from its json format block")},
              "LICENSE": {"what": "Apache License 2.0, the source repository's LICENSE file"}}
     for name in counts:
         files[name] = {"arrays": factory_cols, **counts[name]}
@@ -224,7 +267,7 @@ def _metadata(sha: str, kept: list, counts: dict, road: dict) -> dict:
             "repository": SENSORSCALIB_REPOSITORY,
             "commit": sha,
             "files": [f"{_ROAD_DIR}/{n}" for n in _ROAD_FILES] + [f"{_FACTORY_DIR}/{k}.pcd" for k in kept]
-                     + ["LICENSE"],
+                     + [_MANUAL_README, "LICENSE"],
             "board_geometry_from": list(_BOARD_SOURCES),
         },
         "camera": {
@@ -287,7 +330,8 @@ Calibration Toolbox for Autonomous Driving*, arXiv:2205.14087 (2022).
 | `road_0.png` | `{_ROAD_DIR}/0.png` | unchanged |
 | `road_scan.npz` | `{_ROAD_DIR}/0.pcd` | `xyz` float32, `intensity` uint8 (lossless) |
 | `center_camera-intrinsic.json` | same name | unchanged (K in px; cam_dist = k1, k2, p1, p2) |
-| `top_center_lidar-to-center_camera-extrinsic.json` | same name | unchanged (4 x 4 LiDAR-to-camera) |
+| `top_center_lidar-to-center_camera-extrinsic.json` | same name | unchanged (4 x 4 LiDAR-to-camera; upstream's *initial values* for its manual tool) |
+| `manual_calibration_result.json` | `{_MANUAL_README}` | the manual tool's result printed there for this pair, parsed |
 | `factory_NN.npz` | `{_FACTORY_DIR}/NN.pcd`, scans {kept[0]}-{kept[-1]} with a board | \
 angular crop azimuth {FACTORY_CROP_AZIMUTH_DEG} deg, elevation {FACTORY_CROP_ELEVATION_DEG} deg; `xyz` float32, \
 `intensity` and `ring` uint8, `t_s` float32 + `t0_s` |
