@@ -192,3 +192,25 @@ def test_compensator_matches_offline_pipeline():
     np.testing.assert_allclose(out, dq, atol=1e-12)
     with pytest.raises(ValueError, match="cutoff_hz"):
         control.DeflectionCompensator([1.5] * 3, fl.lab.IMU_OFFSETS_M, Ts=Ts, cutoff_hz=600.0)
+
+
+def test_slope_chord_ratio_predicts_the_flexible_arm_at_rest():
+    """Sec. D.2: w'_ie > Δq_i. Cantilever theory on the rigid geometry against the assumed-modes arm's static
+    equilibrium (3 modes/link, full kinematics); the loads move by the deflection, an error of first order in the
+    tip slope, so the tolerance is ratio x max |w'_ie|."""
+    from flexlib.control.compensation import slope_chord_ratio
+    from flexlib.virtual_lab.paper_d import truth_model
+
+    model = truth_model(2.0)
+    for q_deg in ((90, -90, -45), (80, -45, -90), (60, -30, 30), (30, 20, -40)):
+        q = np.radians(q_deg)
+        qf = model.static_equilibrium(q).reshape(3, -1)
+        slope = np.array([qf[i] @ m.dphi_e[:qf.shape[1]] for i, m in enumerate(model.modes)])
+        w = np.array([qf[i] @ m.phi_e[:qf.shape[1]] for i, m in enumerate(model.modes)])
+        truth = slope / (w / 1.5)
+        pred = slope_chord_ratio(model.arm, q)
+        np.testing.assert_allclose(truth, pred, atol=0, rtol=np.abs(slope).max())
+    # limits: a link loaded by its own weight alone gives 4/3 (horizontal last link, no payload)
+    assert slope_chord_ratio(fl.lab.three_link_arm(0.0), np.zeros(3))[2] == pytest.approx(4 / 3)
+    with pytest.raises(ValueError, match="q must be 3"):
+        slope_chord_ratio(fl.lab.three_link_arm(0.0), [0.0, 1.0])

@@ -51,11 +51,19 @@ def test_printed_d5_is_not_atan2():
         return np.where(az > 0, 2 * np.arctan(ay / np.sqrt(az ** 2 + ay ** 2 + az)),
                         2 * np.arctan(np.sqrt(az ** 2 + ay ** 2 - az) / ay))
     assert np.degrees(printed(1.0, 1.0)) == pytest.approx(60.0)
-    ang = np.linspace(-3, 3, 601)
+    ang = np.radians(np.linspace(-179.9, 179.9, 359801))          # 0.001 deg steps
     ang = ang[np.abs(ang) > 1e-3]
-    err = np.abs(printed(G * np.sin(ang), G * np.cos(ang)) - ang)
-    assert np.degrees(err.max()) > 20.0
-    assert "D.5" in imu.ERRATA[0]["where"]
+    with np.errstate(divide="ignore"):
+        err = np.degrees(np.abs(printed(G * np.sin(ang), G * np.cos(ang)) - ang))
+    # the stated magnitude and where it sits: 23.7 deg at +-43.6 and +-136.4 deg
+    assert err.max() == pytest.approx(23.687, abs=5e-4)
+    quadrant = np.floor(np.degrees(ang) / 90.0)
+    peaks = [np.degrees(ang[quadrant == k][err[quadrant == k].argmax()]) for k in (-2, -1, 0, 1)]
+    np.testing.assert_allclose(peaks, [-136.44, -43.56, 43.56, 136.44], atol=0.05)
+    assert all(err[quadrant == k].max() == pytest.approx(23.687, abs=5e-4) for k in (-2, -1, 0, 1))
+    ev = imu.ERRATA[0]["evidence"]
+    assert "D.5" in imu.ERRATA[0]["where"] and "60 deg" in ev and "23.7 deg" in ev and "+-43.6" in ev
+    assert "transcription error cannot be excluded" in ev
 
 
 # --- (D.6) -------------------------------------------------------------------------------------------------------
@@ -170,6 +178,24 @@ def test_printed_d9_fails_finite_differences():
     printed = imu.accelerometer_readings(q, qd, qdd, L3, OFFSETS, printed=True)
     assert np.abs(printed - fd).max() > 1.0
     assert "D.9" in imu.ERRATA[1]["where"]
+    # the magnitudes the erratum states, on the 1-s move of Sec. D.4 at 1 kHz (noise-free readings)
+    t = np.linspace(0, 1, 1001)
+    q, qd, qdd = _move(t)
+    meas = imu.accelerometer_readings(q, qd, qdd, L3, OFFSETS)
+    assert np.abs(imu.accelerometer_readings(q, qd, qdd, L3, OFFSETS, printed=True) - meas).max() == \
+        pytest.approx(5.0, abs=0.05)
+    ref = imu.joint_inclination(q)
+
+    def max_err_deg(a):
+        return np.degrees(np.abs(imu.inclination(a[..., 1], a[..., 2]) - ref).max(axis=0))
+    np.testing.assert_allclose(max_err_deg(meas), [7.7, 10.9, 19.9], atol=0.05)           # no compensation
+    np.testing.assert_allclose(max_err_deg(imu.compensate(meas, q, qd, qdd, L3, OFFSETS, printed=True)),
+                               [9.7, 17.4, 26.4], atol=0.05)                              # printed (D.9)
+    assert np.radians(max_err_deg(imu.compensate(meas, q, qd, qdd, L3, OFFSETS)).max()) < 1e-14
+    ev = imu.ERRATA[1]["evidence"]
+    for stated in ("5.0 m/s^2", "9.7/17.4/26.4 deg", "7.7/10.9/19.9 deg", "< 1e-14 rad",
+                   "transcription error cannot be excluded"):
+        assert stated in ev, stated
 
 
 def test_at_rest_the_reading_is_gravity_and_d5_gives_the_link_angle():

@@ -257,3 +257,51 @@ def test_robustness_group_refuses_other_configurations():
     cases = R.robustness_cases(R.study_configs(2), methods=("LMJA",))
     with pytest.raises(ValueError, match="config"):
         R.robustness_group(config=cases[0]["config"], cases=cases)
+
+
+# --- validity of the frozen-mode, small-deflection model (Paper E notebook, Sec. 4) -----------------------------
+def test_switched_modes_equal_the_frozen_run_when_the_configuration_does_not_change():
+    """A basis switch at an unchanged configuration is the identity: the reference reproduces the frozen model."""
+    from flexlib.models import amm
+    from flexlib.studies import redundancy_study as RS
+
+    arm = fl.lab.three_link_arm(2.0)
+    q0 = np.radians([-15.0, 101.0, -71.0])
+    t = np.arange(0.0, 0.3 + 1e-12, 1e-3)
+    zeros = np.zeros((t.size, 3))
+    res = R.CLIKResult(t=t, q=np.tile(q0, (t.size, 1)), qd=zeros, qdd=zeros,
+                       x=np.tile(fl.kinematics.rigid_forward(q0, arm.length), (t.size, 1)), x_des=None,
+                       settings=R.CLIKSettings(), integrator="none")
+    ref = RS.switched_modes_response(arm, res, gravity=True, switch_every_s=0.05, t_move=0.2)
+    assert len(ref["switch_times"]) == 5 and ref["projection_error"] < 1e-9
+    model = amm.AssumedModesModel(arm, n_modes=2, q_r0=q0)
+    sim = model.simulate_prescribed(t, res.q, res.qd, res.qdd)
+    np.testing.assert_allclose(ref["w"], model.tip_deflections(sim.q), atol=1e-12)
+    np.testing.assert_allclose(ref["x_flex"], model.tip_positions(sim.q)[:, -1], atol=1e-12)
+    met = RS.residual_vibration(t, ref["x_flex"], res.x, ref["w"], ref["e_static"], t_move=0.2)
+    assert met["ee_resid_rms"] < 1e-9 and met["w1_peak"] < 1e-9      # at rest in equilibrium: nothing vibrates
+    with pytest.raises(ValueError, match="switch_every_s"):
+        RS.switched_modes_response(arm, res, switch_every_s=0.0)
+
+
+def test_bending_state_matches_the_root_moment_of_a_horizontal_link():
+    """Static sag of the horizontal arm: link 3's root curvature is M/EI with M = g (m_p l + rho A l^2 / 2)."""
+    from flexlib.models import amm
+    from flexlib.studies import redundancy_study as RS
+
+    arm = fl.lab.three_link_arm(2.0)
+    model = amm.AssumedModesModel(arm, n_modes=3, q_r0=np.zeros(3))
+    q = np.concatenate([np.zeros(3), model.static_equilibrium(np.zeros(3))])[None, :]
+
+    class Run:
+        pass
+    run = Run()
+    run.q = q
+    b = RS.bending_state(model, run)
+    moment = 9.81 * (arm.payload_kg * 1.5 + arm.rho_A[2] * 1.5 ** 2 / 2)
+    strain = moment / arm.EI[2] * arm.height[2] / 2
+    assert b["strain_peak"][2] == pytest.approx(strain, rel=0.01)     # 3 clamped modes: curvature to < 1 %
+    assert b["stress_peak_pa"][2] == pytest.approx(strain * arm.youngs_modulus, rel=0.01)
+    # foreshortening 1/2 int w'^2 dx is second order: (w/l)^2 l times a shape factor of order one
+    w_tip = model.tip_deflections(q)[0, 2]
+    assert 0.3 * w_tip ** 2 / 1.5 < b["foreshortening_peak_m"][2] < 1.0 * w_tip ** 2 / 1.5

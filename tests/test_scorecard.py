@@ -235,3 +235,67 @@ def test_claims_verdict_is_computed_from_the_checks_and_aggregated(tmp_path):
     assert "| B | 6 | 1 | 1 | 1 | 1 | 2 | 0 | 4 | 1 | 1 | 1 | 1 |" in readme.read_text()
     weak = text[text.index("## Claims that fail"):text.index("## Open deviations")]
     assert weak.index("never") < weak.index("both") and "shrinks" not in weak and "untested" not in weak
+
+
+# --- the set-up table: inputs read back ----------------------------------------------------------------------
+def test_setup_rows_are_kept_apart_from_the_rows_and_their_counts(tmp_path):
+    from flexlib.workbook.scorecard import SETUP_COLUMNS, read_setup
+    sc = Scorecard("D")
+    r = sc.setup("Sec. D.4 joint 1 start angle", thesis="90", value=90.0000001, unit="deg",
+                 source="the dataset's first sample; the dataset was made by the same quintic")
+    assert r.agrees and r.tolerance == 0.5 and not sc.rows
+    assert sum(sc.counts().values()) == 0
+    sc.setup("Sec. E.5 tip start x", thesis=3.0, value=3.0004, unit="m", source="rigid forward kinematics", tol=1e-3)
+    sc.setup("Sec. E.5 tip start x", thesis=3.0, value=3.0, unit="m", source="rerun", tol=1e-3)   # re-run replaces
+    assert len(sc.inputs) == 2
+    sc.assert_no_mismatch()                       # set-up rows alone are something checked
+    path = sc.save(tmp_path / "D")
+    setup = tmp_path / "D" / "setup.csv"
+    assert setup.read_text().splitlines()[0] == ",".join(SETUP_COLUMNS)
+    rows = read_setup(setup)
+    assert [x["item"] for x in rows] == list(sc.inputs) and all(x["agrees"] is True for x in rows)
+    assert rows[1]["tolerance"] == pytest.approx(1e-3) and rows[1]["source"] == "rerun"
+    assert read_scorecard(path) == []             # no reproduced row was written
+    # a scorecard without set-up rows removes a stale setup.csv
+    Scorecard("D").save(tmp_path / "D")
+    assert not setup.exists()
+
+
+def test_a_setup_row_that_disagrees_fails_the_notebook():
+    sc = Scorecard("E")
+    assert sc.setup("tip start y", thesis="1.5", value=1.7, unit="m", source="start chosen by hand").agrees is False
+    with pytest.raises(ScorecardError, match="set-up tip start y: thesis 1.5, the run used 1.7"):
+        sc.assert_no_mismatch()
+
+
+@pytest.mark.parametrize("kw, word", [
+    (dict(item="", thesis="1", value=1.0, unit="m", source="s"), "item"),
+    (dict(item="a", thesis="1", value=1.0, unit="m", source=""), "source"),
+    (dict(item="a", thesis="1", value=1.0, unit="m", source=None), "source"),
+    (dict(item="a", thesis=1.0, value=1.0, unit="m", source="s"), "printed string"),
+    (dict(item="a", thesis="1", value="x", unit="m", source="s"), "read-back value"),
+    (dict(item="a", thesis="1", value=1.0, unit="m", source="s", tol=-1.0), "tolerance"),
+])
+def test_setup_bad_input_names_the_argument(kw, word):
+    with pytest.raises(ValueError, match=word):
+        Scorecard("D").setup(**kw)
+
+
+def test_aggregate_shows_inputs_read_back_apart_and_counts_them(tmp_path):
+    sc = Scorecard("D")
+    sc.setup("joint 1 start angle | deg", thesis="90", value=90.0, unit="deg", source="the dataset")
+    sc.setup("joint 1 end angle", thesis="80", value=80.0, unit="deg", source="the dataset")
+    sc.save(tmp_path / "D")
+    full_card().save(tmp_path / "B")
+    readme = tmp_path / "README.md"
+    readme.write_text("<!-- scorecard:start -->\n<!-- scorecard:end -->\n")
+    text = aggregate(tmp_path, readme=readme).read_text()
+    table = readme.read_text()
+    assert table.splitlines()[1].endswith("| inputs read back |")
+    assert "| D | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 2 |" in table
+    assert "| B | 6 | 1 | 1 | 1 | 1 | 2 | 0 | 0 | 0 | 0 | 0 | 0 | 0 |" in table
+    d = text[text.index("## Paper D"):]
+    assert "no reproduced thesis number" in d
+    section = d[d.index("### Paper D: inputs read back"):]
+    assert "joint 1 start angle \\| deg" in section and "| yes |" in section
+    assert "inputs read back" not in text[text.index("## Paper B"):text.index("## Paper D")]

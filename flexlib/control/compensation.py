@@ -16,7 +16,8 @@ from flexlib.checks import positive
 from flexlib.estimation import imu
 from flexlib.estimation.stream import complementary_alpha_of, deflection_step, lowpass_beta, tilt_step
 
-__all__ = ["InclinationCompensator", "DeflectionCompensator", "COMP_NONE", "COMP_INCLINATION", "COMP_IMU"]
+__all__ = ["InclinationCompensator", "DeflectionCompensator", "COMP_NONE", "COMP_INCLINATION", "COMP_IMU",
+           "slope_chord_ratio"]
 
 #: compensation modes of the compiled cascade step
 COMP_NONE, COMP_INCLINATION, COMP_IMU = 0, 1, 2
@@ -281,3 +282,62 @@ class DeflectionCompensator:
         self._flags = [True, True]
         self.last = {"theta": self._theta.copy(), "dq_hat": out.copy()}
         return out
+
+
+def slope_chord_ratio(arm, q) -> np.ndarray:
+    """Tip slope over chord angle, ``w'_ie / (w_ie / l_i)``, of each link under gravity: the over-compensation of
+    Sec. D.2 (``w'_ie > Δq_i``, Fig. D.1) predicted by Euler-Bernoulli cantilever theory.
+
+    Each link is a cantilever clamped at its joint and loaded, in the rigid geometry at ``q``, by the transverse
+    component of its own weight (uniform ``p``), of everything it carries (tip force ``F``: the next hubs, links
+    and the payload) and by their moment about its tip (``M``). Then ``w'_ie = (p l^3/6 + F l^2/2 + M l)/EI`` and
+    ``w_ie = (p l^4/8 + F l^3/3 + M l^2/2)/EI``. For loads that all bend the link the same way the ratio is a
+    weighted mean of 4/3 (own weight), 3/2 (tip force) and 2 (tip moment), so it lies in [4/3, 2]; a load
+    bending it the other way (a link near the vertical carries a small transverse force against its tip moment)
+    moves it outside, and where the chord deflection nearly cancels the ratio is meaningless. Loads evaluated on
+    the undeflected geometry: the neglected change is first order in the tip slope.
+
+    Parameters
+    ----------
+    arm : ArmParams
+        Lengths, ``rho_A``, ``EI``, ``link_mass``, ``hub_masses_kg`` (hub i at joint i), ``payload_kg`` (at the
+        last tip), ``gravity``.
+    q : array_like, shape (n,)
+        Joint angles (rad).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+        The ratio per link (-).
+
+    Examples
+    --------
+    >>> import flexlib as fl
+    >>> slope_chord_ratio(fl.lab.three_link_arm(0.0), np.radians([0.0, 0.0, 0.0])).round(4).tolist()
+    [1.6594, 1.5442, 1.3333]
+    """
+    L = np.asarray(arm.length, dtype=float)
+    n = L.size
+    q = np.asarray(q, dtype=float).ravel()
+    if q.shape != (n,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"q must be {n} finite joint angles (rad), got {q!r}")
+    g = np.asarray(arm.gravity, dtype=float)
+    phi = np.cumsum(q)
+    u = np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    joints = np.vstack([[0.0, 0.0], np.cumsum(L[:, None] * u, axis=0)])       # joint i+1 = tip of link i
+    # (mass, position, index of the first link that does NOT carry it)
+    bodies = [(arm.link_mass[j], joints[j] + 0.5 * L[j] * u[j], j) for j in range(n)]
+    bodies += [(arm.hub_masses_kg[j], joints[j], j) for j in range(1, n)]     # hub j sits on the tip of link j-1
+    bodies += [(arm.payload_kg, joints[n], n)]
+    out = np.empty(n)
+    for i in range(n):
+        normal = np.array([-u[i, 1], u[i, 0]])
+        carried = [(m, r) for m, r, j in bodies if j > i]                     # outboard of link i's tip
+        p = arm.rho_A[i] * (g @ normal)
+        F = sum(m for m, _ in carried) * (g @ normal)
+        M = sum(m * ((r[0] - joints[i + 1][0]) * g[1] - (r[1] - joints[i + 1][1]) * g[0]) for m, r in carried)
+        l = L[i]
+        slope = p * l ** 3 / 6 + F * l ** 2 / 2 + M * l
+        chord = (p * l ** 4 / 8 + F * l ** 3 / 3 + M * l ** 2 / 2) / l
+        out[i] = slope / chord
+    return out

@@ -4,7 +4,7 @@
 
 The six coefficients follow from the six boundary conditions (position, velocity, acceleration at ``t = 0`` and
 ``t = t_f``). They are computed here in closed form and checked in ``tests/test_trajectory.py`` against solving the
-6x6 boundary-value system with ``numpy.linalg.solve``. The printed coefficient ``a_4`` of (D.3) omits the
+6x6 boundary-value system with ``numpy.linalg.solve`` and symbolically with sympy. The printed coefficient ``a_4`` of (D.3) omits the
 acceleration term ``(3 q̈_0 - 2 q̈_f) t_f^2`` of its numerator (see :data:`ERRATA`); for the rest-to-rest motions
 the paper uses (all boundary velocities and accelerations zero) the omission has no effect.
 
@@ -33,10 +33,12 @@ ERRATA = [dict(
     where="Eq. (D.3), coefficient a_4",
     thesis="a_4 = [30(q_i0 - q_if) + (14 qd_if + 16 qd_i0) t_f] / (2 t_f^4)",
     correct="a_4 = [30(q_i0 - q_if) + (14 qd_if + 16 qd_i0) t_f + (3 qdd_i0 - 2 qdd_if) t_f^2] / (2 t_f^4)",
-    evidence=("sympy solution of the six boundary conditions differs from the printed a_4 by "
-              "(3 qdd_0/2 - qdd_f)/t_f^2; with q0=0, qf=1, t_f=1, qdd_0=1 the printed polynomial ends with "
-              "q(t_f)=1.5 instead of 1 (tests/test_trajectory.py::test_printed_a4_misses_acceleration_term); "
-              "a_3 and a_5 as printed agree with the solution; no effect on the rest-to-rest moves of Sec. D.4"),
+    evidence=("sympy's solution of the six boundary conditions differs from the printed a_4 by "
+              "(3 qdd_0 - 2 qdd_f)/(2 t_f^2), so the printed polynomial misses its end position by "
+              "-(3 qdd_0 - 2 qdd_f) t_f^2/2; with q0 = 0, qf = 1, t_f = 1, qdd_0 = 1 its coefficients are "
+              "[0, 0, 0.5, 8.5, -15, 5.5] and it ends at q(t_f) = -0.5 instead of 1; a_0..a_3 and a_5 as printed "
+              "equal the solution (tests/test_trajectory.py::test_printed_a4_misses_acceleration_term); no effect "
+              "on the rest-to-rest moves of Sec. D.4"),
 )]
 
 

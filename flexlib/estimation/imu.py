@@ -60,9 +60,12 @@ ERRATA = [
                  "i.e. atan2(a_y, a_z) mapped to (-pi, pi]",
          evidence="the half-angle identity needs the radius sqrt(a_y^2 + a_z^2) outside the root; at a_y = a_z = 1 "
                   "the printed form gives 60 deg instead of atan2 = 45 deg, and for |a| = 9.81 m/s^2 its error "
-                  "over the circle reaches 23.7 deg (at -43.5 deg; tests/test_imu.py::test_printed_d5_is_not_atan2); "
-                  "the printed radicand adds m^2/s^4 to m/s^2, so it is not even dimensionally consistent; "
-                  "as transcribed in the thesis text, the radical's extent may be a typesetting slip"),
+                  "over the circle reaches 23.7 deg (at +-43.6 and +-136.4 deg; tests/test_imu.py::"
+                  "test_printed_d5_is_not_atan2 checks both numbers); the printed radicand adds m^2/s^4 to m/s^2, "
+                  "so it is not even dimensionally consistent. Source caveat: the thesis is read from a text "
+                  "transcription, which also drops accents elsewhere (the dot of 'angular acceleration' in the "
+                  "prose before (D.7)); where the radical ends is exactly what a transcription can get wrong, so a "
+                  "transcription error cannot be excluded and the printed PDF may be right"),
     dict(where="Eq. (D.9), first cross product",
          thesis="^i a_i = ^{i-1}R_i^T ^{i-1}a_{i-1} + ^i omega_i x ^i r_{i-1,i} + ^i omega_i x (^i omega_i x "
                 "^i r_{i-1,i})",
@@ -71,10 +74,11 @@ ERRATA = [
                  "^0 omegadot_0 = 0",
          evidence="against the second time derivative of the forward kinematics of each sensor (central "
                    "differences) plus gravity, the corrected recursion agrees to < 1e-5 m/s^2 while the printed "
-                   "one errs by up to 5.0 m/s^2 on the 1-s move of Sec. D.4 (tests/test_imu.py::"
-                   "test_printed_d9_fails_finite_differences); compensating with it leaves maximum inclination "
-                   "errors of 9.7/17.4/26.4 deg on links 1/2/3, worse than no compensation (7.7/10.9/19.9 deg), "
-                   "while the corrected recursion leaves 1e-14 rad; the printed term is not even dimensionally an "
-                   "acceleration (rad/s x m); the thesis text keeps the dot in (D.8) and (D.10), so the missing dot "
-                   "is in the source as we have it, whether typeset or transcribed"),
-]
+                   "one errs by up to 5.0 m/s^2 on the 1-s move of Sec. D.4; compensating with it leaves maximum "
+                   "inclination errors of 9.7/17.4/26.4 deg on links 1/2/3, worse than no compensation "
+                   "(7.7/10.9/19.9 deg), while the corrected recursion leaves < 1e-14 rad (noise-free readings; "
+                   "tests/test_imu.py::test_printed_d9_fails_finite_differences checks each number); the printed "
+                   "term is not even dimensionally an acceleration (rad/s x m). Source caveat: the thesis is read "
+                   "from a text transcription, which keeps the dot in (D.8) and (D.10) but drops it in the prose "
+                   "('angular acceleration (i omega_i)' before (D.7)) and in the initial condition, so a "
+                   "transcription error cannot be excluded: the printed PDF may have the dot")]

@@ -17,7 +17,8 @@ from flexlib.control.redundancy import (PROJECTORS, THESIS_T_END, THESIS_T_MOVE,
 
 __all__ = ["joint_limits", "flexible_response", "vibration_metrics", "weak_vibration_frequency", "study_configs",
            "robustness_cases", "simulate_case", "run_case", "robustness_case", "robustness_group", "robustness_study",
-           "robustness_summary", "variance_decomposition"]
+           "robustness_summary", "variance_decomposition", "switched_modes_response", "residual_vibration",
+           "bending_state"]
 
 
 def joint_limits(arm) -> dict:
@@ -472,3 +473,178 @@ def variance_decomposition(df, metric: str = "ee_resid_rms", log: bool = True):
         rows.append({"gravity": g, "projector": p, "share_method": ss_m / ss_t, "share_config": ss_c / ss_t,
                      "share_interaction": (ss_t - ss_m - ss_c) / ss_t})
     return pd.DataFrame(rows)
+
+
+# ------------------------------------------------------------------------------- validity of the flexible model
+def _deflection_grid(md, n_modes: int, n_x: int = 41):
+    x = np.linspace(0.0, md.length, n_x)
+    return x, md.phi(x)[:n_modes], md.dphi(x)[:n_modes], md.ddphi(x)[:n_modes]
+
+
+def _project_link(old, new, n_modes: int, coords):
+    """Least-squares coordinates in ``new`` modes of the deflection field ``sum coords_k old_k(x)`` (and slope)."""
+    _, p_old, dp_old, _ = _deflection_grid(old, n_modes)
+    _, p_new, dp_new, _ = _deflection_grid(new, n_modes)
+    scale = old.length                                  # slopes weighted by the length: both terms in m
+    A = np.vstack([p_new.T, scale * dp_new.T])
+    b = np.concatenate([p_old.T @ coords, scale * (dp_old.T @ coords)])
+    return np.linalg.lstsq(A, b, rcond=None)[0]
+
+
+def switched_modes_response(arm, res: CLIKResult, *, gravity: bool = True, n_modes: int = 2,
+                            switch_every_s: float = 0.01, t_move: float = THESIS_T_MOVE, substeps: int = 1) -> dict:
+    """The flexible response (E.8) with configuration-dependent modes: a reference for the frozen-mode model.
+
+    Beyond the thesis. :func:`flexible_response` integrates (E.8) with the clamped-mass modes of Paper C frozen at
+    the start configuration (as Paper E does). Here the modes are re-evaluated at the current joint angles every
+    ``switch_every_s`` during the move and once at its end (the final configuration, held after ``t_move``); at
+    each switch the deflection field ``w_i(x)`` and its rate are carried into the new basis by least squares on 41
+    points of each link (deflection and length-weighted slope), and (E.8) runs on from there (RK4 on the CLIK grid).
+
+    Parameters
+    ----------
+    arm : ArmParams
+        The arm (``lab.three_link_arm``).
+    res : CLIKResult
+        The joint motion (uniform grid).
+    gravity : bool
+        Gravity on (start from the static equilibrium) or off.
+    n_modes : int
+        Modes per link.
+    switch_every_s : float
+        Interval between basis switches during the move (s), > 0.
+    t_move : float
+        End of the move (s): the last switch, to the final configuration.
+    substeps : int
+        RK4 steps per grid interval (a third mode per link needs about 4 on the 1 ms grid).
+
+    Returns
+    -------
+    dict
+        ``x_flex`` (K, 2) end-effector position (m), ``w`` (K, n) tip deflections (m), ``models`` the
+        assumed-modes models used, ``switch_times`` (s), ``e_static`` (2,) the static end-effector offset at the
+        final configuration (m), ``projection_error`` the largest relative least-squares residual of a switch.
+    """
+    from flexlib.models import amm
+
+    if not switch_every_s > 0:
+        raise ValueError(f"switch_every_s must be > 0 s, got {switch_every_s!r}")
+    t = res.t
+    dt = float(t[1] - t[0])
+    step = max(1, int(round(switch_every_s / dt)))
+    k_move = int(np.searchsorted(t, t_move - 1e-12))
+    starts = sorted(set(list(range(0, k_move, step)) + [k_move]))
+    grav = None if gravity else (0.0, 0.0)
+    n = arm.n_links
+    x_flex = np.empty((t.size, 2))
+    w = np.empty((t.size, n))
+    models, qf0, qfd0, worst = [], None, None, 0.0
+    bounds = starts + [t.size - 1]
+    for j, k0 in enumerate(starts):
+        k1 = bounds[j + 1]
+        model = amm.AssumedModesModel(arm, n_modes=n_modes, q_r0=res.q[k0], gravity=grav)
+        if models:                                    # carry the deflection field across the switch
+            prev = models[-1]
+            qf_old, qfd_old = last[n:].reshape(n, n_modes), last_d[n:].reshape(n, n_modes)
+            qf0 = np.concatenate([_project_link(prev.modes[i], model.modes[i], n_modes, qf_old[i])
+                                  for i in range(n)])
+            qfd0 = np.concatenate([_project_link(prev.modes[i], model.modes[i], n_modes, qfd_old[i])
+                                   for i in range(n)])
+            for i in range(n):
+                _, p_old, _, _ = _deflection_grid(prev.modes[i], n_modes)
+                _, p_new, _, _ = _deflection_grid(model.modes[i], n_modes)
+                ref = p_old.T @ qf_old[i]
+                if np.abs(ref).max() > 1e-9:
+                    worst = max(worst, float(np.abs(p_new.T @ qf0.reshape(n, n_modes)[i] - ref).max()
+                                         / np.abs(ref).max()))
+        sl_ = slice(k0, k1 + 1)
+        sim = model.simulate_prescribed(t[sl_], res.q[sl_], res.qd[sl_], res.qdd[sl_], qf0=qf0, qfd0=qfd0,
+                                        substeps=substeps)
+        x_flex[sl_] = model.tip_positions(sim.q)[:, -1]
+        w[sl_] = model.tip_deflections(sim.q)
+        last, last_d = sim.q[-1], sim.qd[-1]
+        models.append(model)
+    final = models[-1]
+    if gravity:
+        qf_s = final.static_equilibrium(res.q[-1])
+        e_s = final.tip_positions(np.concatenate([res.q[-1], qf_s]))[-1] - res.x[-1]
+    else:
+        e_s = np.zeros(2)
+    return {"x_flex": x_flex, "w": w, "models": models, "switch_times": t[starts], "e_static": e_s,
+            "projection_error": worst}
+
+
+def residual_vibration(t, x_flex, x_rigid, w, e_static, *, t_move: float = THESIS_T_MOVE) -> dict:
+    """The vibration metrics of :func:`vibration_metrics` from the end-effector and tip-deflection series.
+
+    Beyond the thesis.
+
+    Parameters
+    ----------
+    t : array_like (K,)
+        Time (s).
+    x_flex, x_rigid : array_like (K, 2)
+        Flexible and rigid (f(q_r)) end-effector positions (m).
+    w : array_like (K, n)
+        Tip deflections (m).
+    e_static : array_like (2,)
+        Static end-effector offset at the final configuration (m).
+    t_move : float
+        End of the move (s).
+
+    Returns
+    -------
+    dict
+        ``ee_resid_rms``, ``ee_resid_peak`` (m) and per link ``w{i}_rms``, ``w{i}_peak`` (m, relative to the
+        start value).
+    """
+    t, e = np.asarray(t), np.asarray(x_flex) - np.asarray(x_rigid)
+    after = t >= t_move - 1e-12
+    er = np.linalg.norm(e[after] - np.asarray(e_static), axis=1)
+    w = np.asarray(w) - np.asarray(w)[0]
+    out = {"ee_resid_rms": float(np.sqrt(np.mean(er ** 2))), "ee_resid_peak": float(er.max())}
+    for i in range(w.shape[1]):
+        out[f"w{i + 1}_rms"] = float(np.sqrt(np.mean(w[:, i] ** 2)))
+        out[f"w{i + 1}_peak"] = float(np.abs(w[:, i]).max())
+    return out
+
+
+def bending_state(model, sim) -> dict:
+    """Peak bending strain, stress and axial foreshortening of each link along a run (small-deflection check).
+
+    Beyond the thesis. The assumed-modes model (E.7), (E.8) is a linear (Euler-Bernoulli, small-deflection) beam:
+    its curvature is ``w''(x) = sum_k phi_k''(x) q_k`` and it neglects the axial shortening
+    ``u = 1/2 int_0^l w'(x)^2 dx`` of the deflected link (second order in the slope). This reports both along the
+    run, with the outer-fibre strain ``w'' h/2`` and the stress ``E w'' h/2``.
+
+    Parameters
+    ----------
+    model : AssumedModesModel
+        The model of ``sim`` (modes, ``arm.height``, ``arm.youngs_modulus``).
+    sim : SimResult
+        A run of ``model`` (``q`` holds the modal coordinates).
+
+    Returns
+    -------
+    dict
+        Per link (arrays of length n): ``strain_peak`` (-), ``stress_peak_pa`` (Pa), ``slope_peak_rad``,
+        ``foreshortening_peak_m`` (m), ``w_over_l_peak`` (-).
+    """
+    n, nf = model.n_links, model.n_modes
+    qf = np.asarray(sim.q)[:, n:].reshape(-1, n, nf)
+    arm = model.arm
+    out = {k: np.zeros(n) for k in ("strain_peak", "stress_peak_pa", "slope_peak_rad", "foreshortening_peak_m",
+                                    "w_over_l_peak")}
+    for i, md in enumerate(model.modes):
+        x, p, dp, ddp = _deflection_grid(md, nf, 81)
+        kappa = qf[:, i] @ ddp                          # (K, n_x)
+        slope = qf[:, i] @ dp
+        wx = qf[:, i] @ p
+        dx = x[1] - x[0]
+        short = 0.5 * (np.sum(slope ** 2, axis=1) - 0.5 * (slope[:, 0] ** 2 + slope[:, -1] ** 2)) * dx
+        out["strain_peak"][i] = float(np.abs(kappa).max() * arm.height[i] / 2)
+        out["stress_peak_pa"][i] = out["strain_peak"][i] * arm.youngs_modulus
+        out["slope_peak_rad"][i] = float(np.abs(slope).max())
+        out["foreshortening_peak_m"][i] = float(short.max())
+        out["w_over_l_peak"][i] = float(np.abs(wx[:, -1]).max() / arm.length[i])
+    return out

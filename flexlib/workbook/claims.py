@@ -69,7 +69,27 @@ def verdict_of(checks: dict) -> str:
 
 @dataclass
 class Claim:
-    """One qualitative claim of the thesis and the workbook's verdict on it (one row of ``claims.csv``)."""
+    """One qualitative claim of the thesis and the workbook's verdict on it (one row of ``claims.csv``).
+
+    Beyond the thesis; build it with :meth:`Claims.add`.
+
+    Parameters
+    ----------
+    paper : str
+        The paper's letter.
+    claim : str
+        The claim in the workbook's words.
+    where : str
+        Where the thesis makes it.
+    evidence : str
+        The measured numbers, with units.
+    verdict : str
+        One of :data:`VERDICTS`, computed from the checks.
+    why : str
+        Why a verdict other than ``holds``.
+    checks : str
+        The checks and their outcomes, ``"desc: True; desc: False"``.
+    """
     paper: str
     claim: str
     where: str

@@ -19,6 +19,12 @@ The default tolerance is half a unit of the last digit the thesis prints (:func:
 implementation of that rule in the package), so a thesis value is given as the string it is printed as
 (``"0.0115"``); a wider tolerance must say why in its note, and is never widened to turn a row into a match.
 Errata found while deriving equations are recorded beside the rows (:meth:`Scorecard.erratum`).
+
+A number the thesis prints that is an *input* of the reproduction (a boundary angle, a task position, a gain) is
+not a row: reading it back proves nothing. :meth:`Scorecard.setup` records it in the paper's set-up table
+(``figures/<paper>/setup.csv``: the thesis value, the value the run used, its source and whether they agree within
+the tolerance); ``figures/REPRODUCTION.md`` shows it as a separate section "Inputs read back", not counted as
+reproduced rows, and :meth:`Scorecard.assert_no_mismatch` fails when a run did not use the input it claims to.
 """
 from __future__ import annotations
 
@@ -33,14 +39,15 @@ import numpy as np
 from flexlib.config import figures_dir
 from flexlib.workbook.claims import VERDICTS, read_claims
 
-__all__ = ["Row", "Scorecard", "default_tolerance", "last_digit_interval", "aggregate", "read_scorecard",
-           "STATUSES", "REASONS", "COLUMNS", "ScorecardError"]
+__all__ = ["Row", "SetupRow", "Scorecard", "default_tolerance", "last_digit_interval", "aggregate",
+           "read_scorecard", "read_setup", "STATUSES", "REASONS", "COLUMNS", "SETUP_COLUMNS", "ScorecardError"]
 
 THESIS_SCOPE = "infrastructure"     # the workbook's bookkeeping: no thesis content (tests/test_docstrings.py)
 STATUSES = ("match", "fitted", "constructed", "explained", "open", "mismatch")
 REASONS = ("erratum", "rounding", "integrator", "synthetic", "resolution")
 COLUMNS = ["paper", "item", "thesis", "value", "unit", "tolerance", "status", "reason", "check", "basis", "note"]
 ERRATA_COLUMNS = ["paper", "where", "thesis", "correct", "evidence"]
+SETUP_COLUMNS = ["paper", "item", "thesis", "value", "unit", "tolerance", "agrees", "source"]
 
 
 class ScorecardError(AssertionError):
@@ -181,6 +188,53 @@ class Row:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class SetupRow:
+    """One input of the reproduction that the thesis prints, read back from the run; build it with
+    :meth:`Scorecard.setup`.
+
+    Beyond the thesis.
+
+    Parameters
+    ----------
+    paper : str
+        Paper letter A-F.
+    item : str
+        The input, with its thesis reference.
+    thesis : float
+        The value the thesis prints.
+    value : float
+        The value the run used (read back from the data or the run, not retyped).
+    unit : str
+        SI unit, ``"-"`` for dimensionless.
+    tolerance : float
+        Absolute tolerance of the comparison.
+    agrees : bool
+        ``|value - thesis| <= tolerance`` (computed).
+    source : str
+        Where the value was read back from and why it equals the thesis's by construction.
+    """
+
+    paper: str
+    item: str
+    thesis: float
+    value: float
+    unit: str
+    tolerance: float
+    agrees: bool
+    source: str
+
+    def as_dict(self) -> dict:
+        """The row as a plain dict keyed by :data:`SETUP_COLUMNS`.
+
+        Returns
+        -------
+        dict
+            Field name -> value.
+        """
+        return asdict(self)
+
+
 @dataclass
 class Scorecard:
     """The scorecard of one paper's notebook.
@@ -195,6 +249,8 @@ class Scorecard:
         Rows by item (filled by :meth:`add`).
     errata : list, optional
         Errata entries (filled by :meth:`erratum`).
+    inputs : dict, optional
+        Set-up rows by item (filled by :meth:`setup`): inputs read back, not reproduced numbers.
 
     Examples
     --------
@@ -217,6 +273,7 @@ class Scorecard:
     paper: str
     rows: dict = field(default_factory=dict)
     errata: list = field(default_factory=list)
+    inputs: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if not re.fullmatch(r"[A-F]", str(self.paper)):
@@ -336,6 +393,62 @@ class Scorecard:
         entry = {"paper": self.paper, "where": where, "thesis": thesis, "correct": correct, "evidence": evidence}
         self.errata = [e for e in self.errata if e["where"] != where] + [entry]
 
+    def setup(self, item: str, thesis, value, unit: str, source: str, *, tol: float | None = None) -> SetupRow:
+        """Record an input of the reproduction that the thesis prints (or replace it when a cell is re-run).
+
+        Beyond the thesis. An input read back (a boundary angle of the trajectory that made the dataset, a task
+        position the run was started at) agrees by construction, so it is kept out of the scorecard's rows and
+        counts: it documents that the run used the thesis's set-up. A disagreement is a defect of the set-up and
+        makes :meth:`assert_no_mismatch` fail.
+
+        Parameters
+        ----------
+        item : str
+            The input, with its thesis reference (``"Sec. D.4 joint 1 start angle"``).
+        thesis : str or float
+            The value the thesis prints; a string sets the default tolerance from its printed digits.
+        value : float
+            The value the run used, read back from the data or the run.
+        unit : str
+            SI unit (``"-"`` for dimensionless).
+        source : str
+            Where ``value`` was read from and why it equals the thesis's input.
+        tol : float, optional
+            Absolute tolerance instead of the default (half a unit of the last printed digit).
+
+        Returns
+        -------
+        SetupRow
+            The stored row, ``agrees`` computed.
+
+        Examples
+        --------
+        >>> sc = Scorecard("D")
+        >>> sc.setup("Sec. D.4 t_f", thesis="1", value=1.0, unit="s", source="the dataset's time axis").agrees
+        True
+        >>> sc.counts()["constructed"], len(sc.inputs)
+        (0, 1)
+        """
+        if not isinstance(item, str) or not item.strip():
+            raise ValueError(f"item must be a non-empty string, got {item!r}")
+        source = _text("source", source)
+        if source is None:
+            raise ValueError(f"{item!r}: source must say where the value was read back from")
+        thesis_f = _as_float(thesis, f"thesis value of {item!r}")
+        value_f = _as_float(value, f"read-back value of {item!r}")
+        if tol is not None:
+            tolerance = _as_float(tol, "tol")
+        elif isinstance(thesis, str):
+            tolerance = default_tolerance(thesis)
+        else:
+            raise ValueError(f"{item!r}: give the thesis value as its printed string, or an explicit tol")
+        if not tolerance >= 0 or math.isinf(tolerance):
+            raise ValueError(f"tolerance of {item!r} must be finite and >= 0, got {tolerance}")
+        agrees = bool(abs(value_f - thesis_f) <= tolerance * (1 + 1e-9))
+        row = SetupRow(self.paper, item, thesis_f, value_f, unit, tolerance, agrees, source)
+        self.inputs[item] = row
+        return row
+
     def counts(self) -> dict:
         """Number of rows per status.
 
@@ -379,7 +492,9 @@ class Scorecard:
         return self.table()
 
     def save(self, folder: Path | None = None) -> Path:
-        """Write ``scorecard.csv`` (and ``errata.csv``) under ``figures/<paper>/``.
+        """Write ``scorecard.csv``, ``errata.csv`` and (with set-up rows) ``setup.csv`` under ``figures/<paper>/``.
+
+        A ``setup.csv`` left from an earlier run is removed when this scorecard has no set-up rows.
 
         Parameters
         ----------
@@ -406,24 +521,40 @@ class Scorecard:
             writer = csv.DictWriter(fh, fieldnames=ERRATA_COLUMNS)
             writer.writeheader()
             writer.writerows(self.errata)
+        setup_path = folder / "setup.csv"
+        if self.inputs:
+            with setup_path.open("w", newline="") as fh:
+                writer = csv.DictWriter(fh, fieldnames=SETUP_COLUMNS)
+                writer.writeheader()
+                for row in self.inputs.values():
+                    writer.writerow({**row.as_dict(), "thesis": f"{row.thesis:.6g}", "value": f"{row.value:.6g}",
+                                     "tolerance": f"{row.tolerance:.3g}", "agrees": str(row.agrees)})
+        elif setup_path.exists():
+            setup_path.unlink()
         return path
 
     def assert_no_mismatch(self) -> None:
-        """Raise :class:`ScorecardError` listing every ``mismatch`` row; also fail on an empty scorecard.
+        """Raise :class:`ScorecardError` listing every ``mismatch`` row and every set-up row that disagrees; also
+        fail when there is neither a row nor a set-up row (nothing was checked).
 
-        ``open`` rows are allowed (they are counted and listed first in ``figures/REPRODUCTION.md``).
+        ``open`` rows are allowed (they are counted and listed first in ``figures/REPRODUCTION.md``). A paper whose
+        thesis prints only inputs may have set-up rows and no rows.
 
         Returns
         -------
         None
         """
-        if not self.rows:
+        if not self.rows and not self.inputs:
             raise ScorecardError(f"scorecard of Paper {self.paper} has no rows: nothing was checked")
         bad = [r for r in self.rows.values() if r.status == "mismatch"]
-        if bad:
-            lines = "\n".join(f"  {r.item}: thesis {r.thesis:g}, reproduced {r.value:g} {r.unit} "
-                              f"(tolerance {r.tolerance:g}){'; ' + r.note if r.note else ''}" for r in bad)
-            raise ScorecardError(f"Paper {self.paper}: {len(bad)} mismatch row(s):\n{lines}")
+        wrong = [r for r in self.inputs.values() if not r.agrees]
+        lines = [f"  {r.item}: thesis {r.thesis:g}, reproduced {r.value:g} {r.unit} "
+                 f"(tolerance {r.tolerance:g}){'; ' + r.note if r.note else ''}" for r in bad]
+        lines += [f"  set-up {r.item}: thesis {r.thesis:g}, the run used {r.value:g} {r.unit} "
+                  f"(tolerance {r.tolerance:g}; {r.source})" for r in wrong]
+        if lines:
+            raise ScorecardError(f"Paper {self.paper}: {len(bad)} mismatch row(s), {len(wrong)} set-up row(s) "
+                                 "that disagree:\n" + "\n".join(lines))
 
 
 def read_scorecard(path: Path) -> list[dict]:
@@ -451,6 +582,45 @@ def read_scorecard(path: Path) -> list[dict]:
             r[key] = float(r[key])
         r["check"] = {"True": True, "False": False, "": None}[r["check"]]
     return rows
+
+
+def read_setup(path: Path) -> list[dict]:
+    """Read a ``setup.csv`` written by :meth:`Scorecard.save`.
+
+    Beyond the thesis.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file.
+
+    Returns
+    -------
+    list of dict
+        One dict per input keyed by :data:`SETUP_COLUMNS`; ``thesis``, ``value``, ``tolerance`` as floats,
+        ``agrees`` as bool.
+    """
+    path = Path(path)
+    rows = _read_csv(path)
+    if rows and set(SETUP_COLUMNS) - set(rows[0]):
+        raise ValueError(f"{path}: set-up columns {sorted(set(SETUP_COLUMNS) - set(rows[0]))} missing")
+    for r in rows:
+        for key in ("thesis", "value", "tolerance"):
+            r[key] = float(r[key])
+        if r["agrees"] not in ("True", "False"):
+            raise ValueError(f"{path}: agrees must be True or False, got {r['agrees']!r} ({r['item']})")
+        r["agrees"] = r["agrees"] == "True"
+    return rows
+
+
+def _md_setup(rows: list[dict]) -> list[str]:
+    cols = ["item", "thesis", "used", "unit", "tolerance", "agrees", "source"]
+    out = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        cells = [_md_escape(r["item"]), f"{r['thesis']:g}", f"{r['value']:g}", r["unit"], f"{r['tolerance']:g}",
+                 "yes" if r["agrees"] else "**NO**", _md_escape(r["source"])]
+        out.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return out
 
 
 def _read_csv(path: Path) -> list[dict]:
@@ -487,9 +657,10 @@ def aggregate(folder: Path | None = None, readme: Path | None = None) -> Path:
     """Gather every ``figures/<paper>/scorecard.csv``, ``claims.csv`` and ``errata.csv`` into ``figures/REPRODUCTION.md``.
 
     Beyond the thesis. Claims that fail or hold only partly are listed first, then the ``open`` rows of every
-    paper (section "Open deviations"), then each paper's rows and claims. When ``readme`` is given, the block between ``<!-- scorecard:start -->`` and
-    ``<!-- scorecard:end -->`` in it is replaced by the summary table (one column per status, then the claim count
-    and one column per claim verdict).
+    paper (section "Open deviations"), then each paper's rows, claims and inputs read back (``setup.csv``, shown
+    apart and not counted as rows). When ``readme`` is given, the block between ``<!-- scorecard:start -->`` and
+    ``<!-- scorecard:end -->`` in it is replaced by the summary table (one column per status, then the claim count,
+    one column per claim verdict and the number of inputs read back).
 
     Parameters
     ----------
@@ -505,8 +676,9 @@ def aggregate(folder: Path | None = None, readme: Path | None = None) -> Path:
     """
     folder = Path(folder) if folder else figures_dir()
     papers = sorted(p.parent.name for p in folder.glob("*/scorecard.csv"))
-    summary = ["| paper | rows | " + " | ".join(STATUSES) + " | claims | " + " | ".join(VERDICTS) + " |",
-               "|---|---|" + "---|" * len(STATUSES) + "---|" + "---|" * len(VERDICTS)]
+    summary = ["| paper | rows | " + " | ".join(STATUSES) + " | claims | " + " | ".join(VERDICTS)
+               + " | inputs read back |",
+               "|---|---|" + "---|" * len(STATUSES) + "---|" + "---|" * len(VERDICTS) + "---|"]
     body, errata_md, open_rows, weak_claims = [], [], [], []
     for paper in papers:
         rows = _read_csv(folder / paper / "scorecard.csv")
@@ -517,13 +689,21 @@ def aggregate(folder: Path | None = None, readme: Path | None = None) -> Path:
         claims_file = folder / paper / "claims.csv"
         claims = read_claims(claims_file) if claims_file.exists() else []
         c = {v: sum(r["verdict"] == v for r in claims) for v in VERDICTS}
+        setup_file = folder / paper / "setup.csv"
+        inputs = read_setup(setup_file) if setup_file.exists() else []
         summary.append(f"| {paper} | {len(rows)} | " + " | ".join(str(n[s]) for s in STATUSES)
-                       + f" | {len(claims)} | " + " | ".join(str(c[v]) for v in VERDICTS) + " |")
+                       + f" | {len(claims)} | " + " | ".join(str(c[v]) for v in VERDICTS) + f" | {len(inputs)} |")
         open_rows += [r for r in rows if r["status"] == "open"]
         weak_claims += [r for r in claims if r["verdict"] in ("fails", "holds partly")]
-        body += [f"\n## Paper {paper}\n", *_md_rows(rows)]
+        body += [f"\n## Paper {paper}\n",
+                 *(_md_rows(rows) if rows else ["(no reproduced thesis number: every number this paper prints is an "
+                                                "input of the reproduction, listed below)"])]
         if claims:
             body += [f"\n### Paper {paper}: claims\n", *_md_claims(claims)]
+        if inputs:
+            body += [f"\n### Paper {paper}: inputs read back (set-up, not counted as reproduced rows)\n",
+                     "Numbers the thesis prints that the reproduction uses as inputs; reading them back shows the run "
+                     "used the thesis's set-up, nothing more.\n", *_md_setup(inputs)]
         errata_file = folder / paper / "errata.csv"
         if errata_file.exists():
             errata_md += [f"| {paper} | {_md_escape(e['where'])} | {_md_escape(e['thesis'])} | "
@@ -544,7 +724,11 @@ def aggregate(folder: Path | None = None, readme: Path | None = None) -> Path:
             *(_md_rows(open_rows, with_paper=True) if open_rows else ["(none)"]),
             *body]
     if errata_md:
-        text += ["\n## Errata found in the thesis\n", "| paper | where | printed | correct | evidence |",
+        text += ["\n## Errata found in the thesis\n",
+                 "The thesis is read from a text transcription of the PDF (`shared/thesis/thesis.txt`), which also "
+                 "drops accents in the prose (e.g. the dot of an angular acceleration): where the evidence says so, a "
+                 "transcription error cannot be excluded and the printed original may be right.\n",
+                 "| paper | where | printed | correct | evidence |",
                  "|---|---|---|---|---|", *errata_md]
     out = folder / "REPRODUCTION.md"
     out.write_text("\n".join(text) + "\n")
