@@ -424,3 +424,90 @@ def test_write_broad_dataset_trims_a_mat_file(tmp_path):
     sio.savemat(tmp_path / "99_test.mat", mat)
     with pytest.raises(ValueError, match="sample 3, column 'quat_w'"):
         write_broad_dataset(tmp_path, tmp_path / "out", trials={"99_test": 2.0}, duration_s=5.0)
+
+
+# --- six-axis filters (Madgwick, Mahony) against the pinned ahrs, and the acceleration-magnitude gate -------------
+def _tumbling_imu(K=1500, dt=0.005, seed=4):
+    """A sensor rotating about all three axes (rate in the body frame) with noisy gyro and accelerometer."""
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(seed)
+    t = np.arange(K) * dt
+    w = np.column_stack([0.8 * np.sin(1.1 * t), 0.6 * np.cos(0.7 * t + 0.3), 0.4 * np.sin(0.5 * t + 1.0)])
+    R = [Rotation.from_euler("xyz", [0.2, -0.1, 0.0])]
+    for k in range(1, K):
+        R.append(R[-1] * Rotation.from_rotvec(w[k] * dt))
+    up = np.array([r.inv().apply([0.0, 0.0, 1.0]) for r in R])          # earth vertical in the body frame
+    acc = G * up + rng.normal(0, 0.2, (K, 3))
+    gyr = w + rng.normal(0, 0.005, (K, 3))
+    return t, dt, acc, gyr, up
+
+
+def test_madgwick_and_mahony_equal_ahrs():
+    from ahrs.filters import Madgwick, Mahony
+    from flexlib.estimation import attitude
+
+    _, dt, acc, gyr, up = _tumbling_imu()
+    q0 = attitude.quaternion_from_accelerometer(acc[0])
+    np.testing.assert_allclose(attitude.vertical_from_quaternion(q0[None])[0], acc[0] / np.linalg.norm(acc[0]),
+                               atol=1e-12)
+    for gain in (0.01, 0.1):
+        ours = attitude.madgwick_imu(acc, gyr, dt, gain=gain)
+        ref = Madgwick(gyr=gyr, acc=acc, frequency=1 / dt, gain=gain, q0=q0).Q
+        np.testing.assert_allclose(ours, ref, atol=1e-12)
+    for k_p, k_i in ((0.5, 0.05), (1.0, 0.3)):
+        ours = attitude.mahony_imu(acc, gyr, dt, k_p=k_p, k_i=k_i)
+        ref = Mahony(gyr=gyr, acc=acc, frequency=1 / dt, k_P=k_p, k_I=k_i, q0=q0).Q
+        np.testing.assert_allclose(ours, ref, atol=1e-12)
+    # ahrs refuses k_I = 0; 1e-12 stands for it (the bias integral stays below 1e-11 rad/s here)
+    np.testing.assert_allclose(attitude.mahony_imu(acc, gyr, dt, k_p=0.5),
+                               Mahony(gyr=gyr, acc=acc, frequency=1 / dt, k_P=0.5, k_I=1e-12, q0=q0).Q, atol=1e-9)
+    # and they track the tumbling vertical (a few degrees with this noise)
+    err = np.degrees(imu.angle_between(attitude.vertical_from_quaternion(attitude.madgwick_imu(acc, gyr, dt,
+                                                                                                 gain=0.05)), up))
+    assert np.sqrt(np.mean(err[200:] ** 2)) < 3.0
+    with pytest.raises(ValueError, match="gain"):
+        attitude.madgwick_imu(acc, gyr, dt, gain=-1.0)
+    with pytest.raises(ValueError, match="acc and gyr"):
+        attitude.mahony_imu(acc, gyr[:10], dt)
+
+
+def test_acceleration_magnitude_gate_fixes_the_linear_blend_under_multi_g_shaking():
+    """A tilted sensor at rest shaken along its y-axis at up to 3 g half of the time: the linear blend of the
+    3-axis complementary filter is pulled towards the shaken accelerometer; the gate skips the samples whose
+    magnitude is not gravity's (it cannot see a shake that keeps |a| near g, so it does not remove all of it)."""
+    rng = np.random.default_rng(5)
+    dt, K = 0.005, 4000
+    t = np.arange(K) * dt
+    up = np.array([0.0, np.sin(0.3), np.cos(0.3)])
+    shake = 3 * G * np.sin(2 * np.pi * 4 * t) * (np.sin(2 * np.pi * 0.25 * t) > 0)      # 4 Hz bursts, 3 g
+    acc = G * up + np.column_stack([np.zeros(K), shake, np.zeros(K)]) + rng.normal(0, 0.05, (K, 3))
+    gyr = rng.normal(0, 0.002, (K, 3))
+    ref = np.tile(up, (K, 1))
+    rms = lambda e: float(np.sqrt(np.mean(e ** 2)))
+    for tau in (0.2, 1.0):
+        plain = np.degrees(imu.angle_between(imu.tilt_complementary(acc, gyr, dt, tau), ref))
+        gated = np.degrees(imu.angle_between(imu.tilt_complementary(acc, gyr, dt, tau, gate=0.05, g_ref=G), ref))
+        assert rms(gated) < 0.4 * rms(plain) and plain.max() > 2.5 * gated.max()   # measured 0.36, 0.30; 2.96, 3.65
+    # a gate wider than any reading is the filter without one; tau = inf is the gyro alone
+    np.testing.assert_array_equal(imu.tilt_complementary(acc, gyr, dt, 0.5, gate=1e9),
+                                  imu.tilt_complementary(acc, gyr, dt, 0.5))
+    gyro_only = imu.tilt_complementary(acc, gyr, dt, np.inf)
+    np.testing.assert_allclose(gyro_only[0], acc[0] / np.linalg.norm(acc[0]))
+    assert rms(np.degrees(imu.angle_between(gyro_only, ref))) < 2.0
+    with pytest.raises(ValueError, match="gate"):
+        imu.tilt_complementary(acc, gyr, dt, 0.5, gate=-0.1)
+
+
+def test_broad_parameter_choice_takes_one_value_across_trials_and_the_per_trial_best():
+    import pandas as pd
+    rows = []
+    for trial, curve in (("a", {1.0: 1.0, 2.0: 2.0, 3.0: 9.0}), ("b", {1.0: 9.0, 2.0: 3.0, 3.0: 1.0})):
+        for v, r in curve.items():
+            rows.append(dict(trial=trial, tilt="full", method="f", param="tau_s", value=v, rms_deg=r))
+        rows.append(dict(trial=trial, tilt="full", method="acc", param="", value=np.nan, rms_deg=5.0))
+    ch = imu.broad_parameter_choice(pd.DataFrame(rows)).set_index(["method", "trial"])
+    assert ch.loc[("f", "a"), "common_value"] == 2.0 == ch.loc[("f", "b"), "common_value"]   # mean 2.5 at 2.0
+    assert ch.loc[("f", "a"), "rms_common_deg"] == 2.0 and ch.loc[("f", "b"), "rms_best_deg"] == 1.0
+    assert ch.loc[("f", "b"), "best_value"] == 3.0 and ch.loc[("f", "b"), "best_at_grid_edge"]
+    assert ch.loc[("f", "a"), "best_value"] == 1.0 and ch.loc[("f", "a"), "best_at_grid_edge"]     # the low end
+    assert ch.loc[("acc", "a"), "rms_common_deg"] == 5.0 == ch.loc[("acc", "a"), "rms_best_deg"]

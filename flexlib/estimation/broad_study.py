@@ -2,8 +2,11 @@
 
 The trimmed trials under ``data/D_broad_imu`` (written by ``flexlib/ingest/broad.py``, which no analysis
 imports) are read and checked by :func:`broad_trials`; :func:`broad_tilt_study` scores (D.5), (D.6), its
-three-axis form and the Kalman filter of :mod:`flexlib.estimation.tilt` against the optical reference; two
-figures show the result.
+three-axis form (with and without an acceleration-magnitude gate), the Kalman filter of
+:mod:`flexlib.estimation.tilt` and the six-axis Madgwick and Mahony filters the IMU community uses
+(:mod:`flexlib.estimation.attitude`, equal to the pinned ``ahrs`` to rounding) against the optical reference;
+:func:`broad_parameter_choice` picks one parameter per filter across the trials (as the BROAD benchmark does) and
+the per-trial best beside it; three figures show the result.
 """
 from __future__ import annotations
 
@@ -13,12 +16,14 @@ import numpy as np
 
 from flexlib.checks import positive
 
+from .attitude import madgwick_imu, mahony_imu, vertical_from_quaternion
 from .tilt import (_series, _wrap, angle_between, check_log, complementary_alpha, complementary_filter, inclination,
                    kalman_tilt, tilt_complementary)
 
 __all__ = ["BROAD_COLUMNS", "BROAD_TRIALS", "BROAD_WINDOW_S", "BroadTrial", "broad_trials", "reference_up",
            "kalman_noise_from_rest", "broad_tilt_study", "broad_planar_estimates", "plot_tilt_vs_tau",
-           "plot_kalman_vs_complementary"]
+           "plot_kalman_vs_complementary", "broad_parameter_choice", "plot_filter_comparison", "BROAD_TAUS",
+           "MADGWICK_GAINS", "MAHONY_KP", "ACC_GATE", "acceleration_magnitude"]
 
 BROAD_COLUMNS = ["time_s", "gyr_x_rad_s", "gyr_y_rad_s", "gyr_z_rad_s", "acc_x_m_s2", "acc_y_m_s2", "acc_z_m_s2",
                  "quat_w", "quat_x", "quat_y", "quat_z", "movement"]
@@ -27,6 +32,12 @@ BROAD_COLUMNS = ["time_s", "gyr_x_rad_s", "gyr_y_rad_s", "gyr_z_rad_s", "acc_x_m
 BROAD_TRIALS = {"02_undisturbed_slow_rotation_B": 30.1, "07_undisturbed_fast_rotation_B": 16.5,
                 "16_undisturbed_fast_translation_B": 25.3}
 BROAD_WINDOW_S = 40.0
+#: parameter grids of :func:`broad_tilt_study`: tau of (D.6) (s), Madgwick's beta (rad/s), Mahony's k_P (1/s, k_I = 0)
+BROAD_TAUS = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0)
+MADGWICK_GAINS = (0.002, 0.005, 0.01, 0.02, 0.033, 0.05, 0.1, 0.2, 0.5)
+MAHONY_KP = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0)
+#: relative tolerance of the acceleration-magnitude gate: the accelerometer is used only within 1 +- ACC_GATE g
+ACC_GATE = 0.05
 
 
 @dataclass(frozen=True)
@@ -152,10 +163,32 @@ def _stats(err_rad, mask):
     return dict(rms_deg=float(np.sqrt(np.mean(e ** 2))), p95_deg=float(np.percentile(e, 95)), max_deg=float(e.max()))
 
 
-def broad_tilt_study(dataset="D_broad_imu", taus=(0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0)):
-    """Tilt-error statistics of (D.5), (D.6) for each tau and the Kalman filter on BROAD trials (Beyond the thesis).
+def acceleration_magnitude(trial: "BroadTrial", *, rest_s: float = 8.0) -> np.ndarray:
+    """``|a| / g_rest`` of every sample, with ``g_rest`` the mean magnitude in the rest phase (Beyond the thesis).
 
-    Two tilt definitions, both against the optical reference over BROAD's movement phase:
+    Parameters
+    ----------
+    trial : BroadTrial
+        The recording.
+    rest_s : float, optional
+        Length of the initial rest phase (s), > 0.
+
+    Returns
+    -------
+    numpy.ndarray, shape (K,)
+        The accelerometer magnitude in units of the rest reading (1 at rest, several under shaking).
+    """
+    n = int(positive("rest_s", rest_s) * trial.fs)
+    if n < 10 or trial.movement[:n].any():
+        raise ValueError(f"rest_s = {rest_s} s: the first {n} samples of {trial.trial} must be at rest")
+    return np.linalg.norm(trial.acc, axis=1) / np.linalg.norm(trial.acc[:n], axis=1).mean()
+
+
+def broad_tilt_study(dataset="D_broad_imu", taus=BROAD_TAUS, *, gains=MADGWICK_GAINS, k_ps=MAHONY_KP,
+                     gate=ACC_GATE):
+    """Tilt-error statistics of (D.5), (D.6), the Kalman filter and the 6-axis filters on BROAD trials.
+
+    Beyond the thesis. Two tilt definitions, both against the optical reference over BROAD's movement phase:
 
     * ``planar``: the inclination about the IMU x-axis, ``atan2(u_y, u_z)`` of the reference vertical ``u``
       (:func:`reference_up`), estimated exactly as Paper D does on the arm: (D.5) from ``(a_y, a_z)``, (D.6) and
@@ -163,7 +196,11 @@ def broad_tilt_study(dataset="D_broad_imu", taus=(0.05, 0.1, 0.2, 0.5, 1.0, 2.0,
       a rotation about x; the column ``x_rotation_share`` (RMS of gyro x over RMS of |gyro|) says how planar a
       trial is.
     * ``full``: the angle between estimated and reference vertical (BROAD's inclination error, heading-free), from
-      the normalised accelerometer alone and from :func:`tilt_complementary` for each tau.
+      the normalised accelerometer alone, from :func:`tilt_complementary` for each tau without and with the
+      acceleration-magnitude gate (``gate``, relative to the rest magnitude), its limit tau -> inf (the gyro
+      alone, started from the first accelerometer sample), from :func:`madgwick_imu` for each
+      gain and :func:`mahony_imu` for each k_P (k_I = 0), and from the planar Kalman angle ``theta`` taken as the
+      vertical ``(0, sin theta, cos theta)`` (the x-axis assumed horizontal, as Paper D's planar arm has it).
 
     Parameters
     ----------
@@ -171,12 +208,20 @@ def broad_tilt_study(dataset="D_broad_imu", taus=(0.05, 0.1, 0.2, 0.5, 1.0, 2.0,
         The BROAD dataset (default ``"D_broad_imu"``).
     taus : sequence of float, optional
         Complementary-filter time constants (s), each >= 0.
+    gains : sequence of float, optional
+        Madgwick's beta (rad/s).
+    k_ps : sequence of float, optional
+        Mahony's proportional gains (1/s).
+    gate : float, optional
+        Relative tolerance of the magnitude gate (the accelerometer is used within ``1 +- gate`` of its rest
+        magnitude).
 
     Returns
     -------
     pandas.DataFrame
-        Columns ``trial, tilt, method, tau_s, rms_deg, p95_deg, max_deg, x_rotation_share`` (``tau_s`` NaN for
-        the methods without one); one row per trial, tilt definition and method.
+        Columns ``trial, tilt, method, param, value, tau_s, rms_deg, p95_deg, max_deg, x_rotation_share``
+        (``param`` the name of the filter's parameter, ``value`` its value, ``tau_s`` = ``value`` for the (D.6)
+        forms and NaN otherwise); one row per trial, tilt definition, method and parameter value.
     """
     import pandas as pd
 
@@ -191,21 +236,77 @@ def broad_tilt_study(dataset="D_broad_imu", taus=(0.05, 0.1, 0.2, 0.5, 1.0, 2.0,
         up = reference_up(tr.quat)
         ref = inclination(up[:, 1], up[:, 2])
         th_a = inclination(tr.acc[:, 1], tr.acc[:, 2])
+        g_rest = float(np.linalg.norm(tr.acc, axis=1)[:int(8.0 * tr.fs)].mean())
 
-        def add(tilt, method, tau, err):
-            rows.append(dict(trial=trial, tilt=tilt, method=method, tau_s=tau, **_stats(err, m),
-                             x_rotation_share=share))
+        def add(tilt, method, param, value, err):
+            rows.append(dict(trial=trial, tilt=tilt, method=method, param=param, value=value,
+                             tau_s=value if param == "tau_s" else np.nan, **_stats(err, m), x_rotation_share=share))
 
-        add("planar", "D.5 accelerometer", np.nan, _wrap(th_a - ref))
+        add("planar", "D.5 accelerometer", "", np.nan, _wrap(th_a - ref))
         for tau in taus:
-            add("planar", "D.6 complementary", tau,
+            add("planar", "D.6 complementary", "tau_s", tau,
                 _wrap(complementary_filter(th_a, tr.gyr[:, 0], tr.dt, tau, wrap=True) - ref))
         th_k, _ = kalman_tilt(th_a, tr.gyr[:, 0], tr.dt, wrap=True, **kalman_noise_from_rest(tr))
-        add("planar", "Kalman (angle + bias)", np.nan, _wrap(th_k - ref))
-        add("full", "accelerometer", np.nan, angle_between(tr.acc, up))
+        add("planar", "Kalman (angle + bias)", "", np.nan, _wrap(th_k - ref))
+        add("full", "accelerometer", "", np.nan, angle_between(tr.acc, up))
         for tau in taus:
-            add("full", "3-axis complementary", tau, angle_between(tilt_complementary(tr.acc, tr.gyr, tr.dt, tau), up))
+            add("full", "3-axis complementary", "tau_s", tau,
+                angle_between(tilt_complementary(tr.acc, tr.gyr, tr.dt, tau), up))
+            add("full", "3-axis complementary, |a| gate", "tau_s", tau,
+                angle_between(tilt_complementary(tr.acc, tr.gyr, tr.dt, tau, gate=gate, g_ref=g_rest), up))
+        add("full", "gyro only (3-axis, tau -> inf)", "", np.nan,
+            angle_between(tilt_complementary(tr.acc, tr.gyr, tr.dt, np.inf), up))
+        for b in gains:
+            add("full", "Madgwick (6-axis)", "gain", float(b),
+                angle_between(vertical_from_quaternion(madgwick_imu(tr.acc, tr.gyr, tr.dt, gain=b)), up))
+        for k in k_ps:
+            add("full", "Mahony (6-axis)", "k_P", float(k),
+                angle_between(vertical_from_quaternion(mahony_imu(tr.acc, tr.gyr, tr.dt, k_p=k)), up))
+        add("full", "Kalman (angle + bias), planar", "", np.nan,
+            angle_between(np.column_stack([np.zeros_like(th_k), np.sin(th_k), np.cos(th_k)]), up))
     return pd.DataFrame(rows)
+
+
+def broad_parameter_choice(df, tilt: str = "full"):
+    """One parameter per filter across the trials (least mean RMS error, as the BROAD benchmark chooses) and the
+    per-trial best beside it (Beyond the thesis).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Output of :func:`broad_tilt_study`.
+    tilt : {"full", "planar"}
+        Which tilt definition.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per method and trial: ``method, param, common_value`` (the across-trial choice; NaN for methods
+        without a parameter), ``trial, rms_common_deg`` (the trial's RMS error with it), ``best_value,
+        rms_best_deg`` (the trial's own best over the grid), ``best_at_grid_edge`` (True when the trial's best is
+        the grid's smallest or largest value).
+    """
+    import pandas as pd
+
+    out = []
+    for method, g in df[df.tilt == tilt].groupby("method", sort=False):
+        has = g.param.iloc[0] != ""
+        if has:
+            mean = g.groupby("value").rms_deg.mean()
+            common = float(mean.idxmin())
+            lo, hi = g.value.min(), g.value.max()
+        for trial, gt in g.groupby("trial", sort=False):
+            if has:
+                best = gt.loc[gt.rms_deg.idxmin()]
+                rc = float(gt[np.isclose(gt.value, common)].rms_deg.iloc[0])
+                out.append(dict(method=method, param=gt.param.iloc[0], common_value=common, trial=trial,
+                                rms_common_deg=rc, best_value=float(best.value), rms_best_deg=float(best.rms_deg),
+                                best_at_grid_edge=bool(best.value in (lo, hi))))
+            else:
+                r = float(gt.rms_deg.iloc[0])
+                out.append(dict(method=method, param="", common_value=np.nan, trial=trial, rms_common_deg=r,
+                                best_value=np.nan, rms_best_deg=r, best_at_grid_edge=False))
+    return pd.DataFrame(out)
 
 
 def broad_planar_estimates(trial: "BroadTrial", tau: float) -> dict:
@@ -256,6 +357,9 @@ def plot_tilt_vs_tau(df):
             color = f"C{j}"
             f = g[g.method == filt].sort_values("tau_s")
             ax.plot(f.tau_s, f.rms_deg, "o-", color=color, label=trial.split("_", 1)[1].replace("_", " "))
+            fg = g[g.method == filt + ", |a| gate"].sort_values("tau_s")
+            if len(fg):
+                ax.plot(fg.tau_s, fg.rms_deg, "x-.", color=color, lw=0.8)
             ax.axhline(g[g.method == acc_name].rms_deg.item(), color=color, ls="--", lw=1)
             k = g[g.method == "Kalman (angle + bias)"]
             if len(k):
@@ -263,7 +367,7 @@ def plot_tilt_vs_tau(df):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("time constant tau (s)")
-        ax.set_title(f"{tilt} tilt: {filt}" + (" (dotted: Kalman)" if tilt == "planar" else ""))
+        ax.set_title(f"{tilt} tilt: {filt}" + (" (dotted: Kalman)" if tilt == "planar" else " (x: with |a| gate)"))
     axes[0].set_ylabel("RMS tilt error over the movement phase (deg)")
     axes[0].legend(title="BROAD trial (dashed: accelerometer only)", fontsize=8)
     return fig
@@ -303,4 +407,39 @@ def plot_kalman_vs_complementary(trial: "BroadTrial", tau: float):
     a2.set_ylim(1e-3, 200)
     a2.set_xlabel("trial time (s)")
     a2.set_ylabel("|error| (deg)")
+    return fig
+
+
+def plot_filter_comparison(choice):
+    """Figure: full-tilt RMS error per BROAD trial and filter, one parameter across trials and per-trial best.
+
+    Beyond the thesis.
+
+    Parameters
+    ----------
+    choice : pandas.DataFrame
+        Output of :func:`broad_parameter_choice` (``tilt="full"``).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Bars: the across-trial parameter; black ticks: each trial's own best over the grid.
+    """
+    import matplotlib.pyplot as plt
+
+    methods = list(dict.fromkeys(choice.method))
+    trials = list(dict.fromkeys(choice.trial))
+    fig, ax = plt.subplots(figsize=(10, 4))
+    width = 0.8 / len(methods)
+    for j, method in enumerate(methods):
+        g = choice[choice.method == method].set_index("trial").loc[trials]
+        x = np.arange(len(trials)) + (j - (len(methods) - 1) / 2) * width
+        lab = method + (f" ({g.param.iloc[0]} = {g.common_value.iloc[0]:g})" if g.param.iloc[0] else "")
+        ax.bar(x, g.rms_common_deg, width, color=f"C{j}", label=lab)
+        ax.plot(x, g.rms_best_deg, "k_", ms=12, mew=2)
+    ax.set_xticks(np.arange(len(trials)), [t.split("_", 1)[1].replace("_", " ") for t in trials])
+    ax.set_yscale("log")
+    ax.set_ylabel("BROAD inclination error, RMS over the movement (deg)")
+    ax.set_title("one parameter per filter across the trials (bars) and each trial's best (black)")
+    ax.legend(fontsize=7, ncol=2)
     return fig

@@ -36,8 +36,10 @@ from __future__ import annotations
 from flexlib.lab import STIM300_NOISE as STIM300
 from flexlib.lab import ImuNoise
 
-from .broad_study import (BROAD_COLUMNS, BROAD_TRIALS, BROAD_WINDOW_S, BroadTrial, broad_planar_estimates,
-                          broad_tilt_study, broad_trials, kalman_noise_from_rest, plot_kalman_vs_complementary,
+from .attitude import madgwick_imu, mahony_imu, quaternion_from_accelerometer, vertical_from_quaternion
+from .broad_study import (BROAD_COLUMNS, BROAD_TRIALS, BROAD_WINDOW_S, BroadTrial, acceleration_magnitude,
+                          broad_parameter_choice, broad_planar_estimates, broad_tilt_study, broad_trials,
+                          kalman_noise_from_rest, plot_filter_comparison, plot_kalman_vs_complementary,
                           plot_tilt_vs_tau, reference_up)
 from .imu_chain import (accelerometer_readings, compensate, deflection, estimate_inclination,
                         joint_induced_acceleration, joint_inclination, lowpass)
@@ -50,6 +52,8 @@ __all__ = ["ERRATA", "ImuNoise", "STIM300", "check_log", "inclination", "complem
            "estimate_inclination", "BROAD_COLUMNS", "BROAD_TRIALS", "BROAD_WINDOW_S", "BroadTrial",
            "broad_trials", "reference_up", "tilt_complementary", "angle_between",
            "kalman_noise_from_rest", "broad_tilt_study", "broad_planar_estimates", "plot_tilt_vs_tau",
+           "broad_parameter_choice", "plot_filter_comparison", "acceleration_magnitude", "madgwick_imu",
+           "mahony_imu", "quaternion_from_accelerometer", "vertical_from_quaternion",
            "plot_kalman_vs_complementary"]
 
 ERRATA = [

@@ -265,7 +265,7 @@ def complementary_filter(theta_acc, gyro_rate, dt, tau, *, theta0=None, wrap: bo
 # three-axis complementary filter and the full tilt error (beyond the thesis)
 # ----------------------------------------------------------------------------------------------------------------
 @numba.njit(cache=True)
-def _tilt_cf_kernel(acc, gyr, dt, alpha, out):
+def _tilt_cf_kernel(acc, gyr, dt, alpha, g_ref, gate, out):
     u0, u1, u2 = acc[0, 0], acc[0, 1], acc[0, 2]
     n = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
     u0, u1, u2 = u0 / n, u1 / n, u2 / n
@@ -278,9 +278,9 @@ def _tilt_cf_kernel(acc, gyr, dt, alpha, out):
             p2 = u2 + (u0 * w1 - u1 * w0)
             a0, a1, a2 = acc[k, 0], acc[k, 1], acc[k, 2]
             na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
-            if na > 0:
+            if na > 0 and abs(na / g_ref - 1.0) <= gate:
                 a0, a1, a2 = a0 / na, a1 / na, a2 / na
-            else:
+            else:                                   # no reading, or gated out: the gyro prediction alone
                 a0, a1, a2 = p0, p1, p2
             u0 = alpha * p0 + (1.0 - alpha) * a0
             u1 = alpha * p1 + (1.0 - alpha) * a1
@@ -293,13 +293,19 @@ def _tilt_cf_kernel(acc, gyr, dt, alpha, out):
     return out
 
 
-def tilt_complementary(acc, gyr, dt, tau) -> np.ndarray:
+def tilt_complementary(acc, gyr, dt, tau, *, gate: float | None = None, g_ref: float | None = None) -> np.ndarray:
     """Three-axis generalisation of the complementary filter (D.6) for the gravity direction (Beyond the thesis).
 
     The vertical seen from the IMU is predicted with the gyro (``u <- u + u x omega T_s``) and blended with the
     normalised accelerometer vector with the same ``alpha = tau / (tau + T_s)`` as (D.6), then normalised. For a
     rotation about the sensor x-axis alone, its angle ``atan2(u_y, u_z)`` follows (D.6) to first order in
     ``omega T_s``; in three-dimensional motion it avoids (D.6)'s planar assumption.
+
+    The blend is linear: each sample pulls the estimate towards the accelerometer direction by ``1 - alpha`` of the
+    angle between them, however large that angle is. Under external acceleration of a few g the accelerometer
+    direction is far from the vertical and the pull is large; an **acceleration-magnitude gate** skips the
+    accelerometer (gyro prediction only) on samples whose magnitude differs from ``g_ref`` by more than
+    ``gate * g_ref``: such a sample cannot be gravity alone.
 
     Parameters
     ----------
@@ -310,7 +316,11 @@ def tilt_complementary(acc, gyr, dt, tau) -> np.ndarray:
     dt : float
         Sample period (s), > 0.
     tau : float
-        Time constant (s), >= 0.
+        Time constant (s), >= 0; ``math.inf`` integrates the gyro alone (``alpha = 1``).
+    gate : float, optional
+        Relative magnitude tolerance of the gate (e.g. 0.1 accepts 0.9-1.1 g), >= 0; default None: no gate.
+    g_ref : float, optional
+        Magnitude of gravity as the sensor reads it at rest (m/s^2), > 0; default the magnitude of sample 0.
 
     Returns
     -------
@@ -323,8 +333,10 @@ def tilt_complementary(acc, gyr, dt, tau) -> np.ndarray:
         raise ValueError(f"acc and gyr must both have shape (K, 3), got {a.shape} and {g.shape}")
     if not np.linalg.norm(a[0]) > 0:
         raise ValueError("acc sample 0 is zero: the initial vertical is undefined")
-    alpha = complementary_alpha(tau, dt)
-    return _tilt_cf_kernel(a, g, _dt(dt), alpha, np.empty_like(a))
+    alpha = 1.0 if (isinstance(tau, (int, float)) and tau == math.inf) else complementary_alpha(tau, dt)
+    gate_v = math.inf if gate is None else nonnegative("gate", gate)
+    g0 = float(np.linalg.norm(a[0])) if g_ref is None else positive("g_ref", g_ref)
+    return _tilt_cf_kernel(a, g, _dt(dt), alpha, g0, gate_v, np.empty_like(a))
 
 
 def angle_between(u, v) -> np.ndarray:
