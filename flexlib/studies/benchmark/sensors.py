@@ -8,10 +8,16 @@ turn-on bias; ``noise_scale`` multiplies every IMU error, the robustness grid's 
 controllers read ``q``, ``q̇``; the compensated cascade also the raw IMU channels, through its own streaming
 estimator (D.4)-(D.11). ``θ``, the absolute inclination of every link's end (``C q`` of
 :func:`flexlib.control.linear.inclination_matrix`), is ideal: it is what the model-based controllers (LQR,
-composite, MPC) read besides the encoders. Two sensor-only replacements were tried on ``cart_long`` (1 kg,
-``D_start``) and fail (22 Dec 2026): Paper D's fused inclination (D.5)-(D.11) drifts by up to 0.25 rad once the
-arm vibrates (the accelerometers see the elastic accelerations, which (D.7)-(D.11) do not subtract) and the LQR and
-MPC diverge; the gyros' rates in the Kalman filter instead of θ leave the LQR 0.44 m off and the MPC diverges.
+composite, MPC) read besides the encoders. Two sensor-only replacements were tried (22 Dec 2026, with the filters
+reading ``[q, θ]`` as they do now, on five probe cases: the 5 s joint move, ``cart_long``, the tip impulse and the
+circle with 1 kg from ``D_start``, and the joint move with 2 kg from ``raised``) and fail. Paper D's fused
+inclination (D.5)-(D.11), the measured joint motion's acceleration subtracted, τ = 0.5 s: the MPC leaves the
+bounded region on all five, the LQR on two and ends 0.6 m off on a third, although on the joint move the fused
+angle stays within 2-4 mrad of the truth (with the rigid computed torque and with the LQR): errors of that size, a
+bias and the elastic accelerations that (D.7)-(D.11) do not subtract, are large against the modal deflections the
+filters infer from θ; why the MPC diverges on them is not yet analysed. The
+gyros' in-plane rates in the filter instead of θ (measurement ``C q̇``, 2e-3 rad/s): both unbounded on all five,
+not yet understood (the gyro readings agree with ``C q̇`` to about 1e-3 rad/s, so it is no sign or scale error).
 A model-based estimator of the accelerometers themselves is the open step. Beyond the thesis.
 """
 from __future__ import annotations
