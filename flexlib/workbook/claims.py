@@ -26,7 +26,7 @@ import numpy as np
 
 from flexlib.config import figures_dir
 
-__all__ = ["Claims", "Claim", "VERDICTS", "CLAIM_COLUMNS", "read_claims", "verdict_of"]
+__all__ = ["Claims", "Claim", "VERDICTS", "CLAIM_COLUMNS", "read_claims", "verdict_of", "read_table"]
 
 THESIS_SCOPE = "infrastructure"     # the workbook's bookkeeping: no thesis content (tests/test_docstrings.py)
 VERDICTS = ("holds", "holds partly", "fails", "not testable here")
@@ -228,12 +228,36 @@ def read_claims(path: Path) -> list[dict]:
     list of dict
         One dict per claim keyed by :data:`CLAIM_COLUMNS`.
     """
-    path = Path(path)
-    with path.open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    if rows and set(CLAIM_COLUMNS) - set(rows[0]):
-        raise ValueError(f"{path}: claim columns {sorted(set(CLAIM_COLUMNS) - set(rows[0]))} missing")
+    rows = read_table(path, CLAIM_COLUMNS, "claim")
     bad = {r["verdict"] for r in rows} - set(VERDICTS)
     if bad:
         raise ValueError(f"{path}: unknown verdict(s) {sorted(bad)}; allowed {VERDICTS}")
+    return rows
+
+
+def read_table(path: Path, columns, what: str) -> list[dict]:
+    """Rows of one of the workbook's bookkeeping CSVs (claims, scorecard, set-up), with its columns checked.
+
+    Beyond the thesis.
+
+    Parameters
+    ----------
+    path : path
+        The CSV file.
+    columns : sequence of str
+        Columns the file must have.
+    what : str
+        What the table holds, for the error message (``"claim"``, ``"scorecard"``, ``"set-up"``).
+
+    Returns
+    -------
+    list of dict
+        One dict of strings per row.
+    """
+    path = Path(path)
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    missing = sorted(set(columns) - set(rows[0])) if rows else []
+    if missing:
+        raise ValueError(f"{path}: {what} columns {missing} missing")
     return rows

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from flexlib.config import figures_dir
-from flexlib.workbook.claims import VERDICTS, read_claims
+from flexlib.workbook.claims import VERDICTS, read_claims, read_table
 
 __all__ = ["Row", "SetupRow", "Scorecard", "default_tolerance", "last_digit_interval", "aggregate",
            "read_scorecard", "read_setup", "STATUSES", "REASONS", "COLUMNS", "SETUP_COLUMNS", "ScorecardError"]
@@ -573,10 +573,7 @@ def read_scorecard(path: Path) -> list[dict]:
         One dict per row keyed by :data:`COLUMNS`; ``thesis``, ``value`` and ``tolerance`` as floats, ``check`` as
         True, False or None.
     """
-    path = Path(path)
-    rows = _read_csv(path)
-    if rows and set(COLUMNS) - set(rows[0]):
-        raise ValueError(f"{path}: scorecard columns {sorted(set(COLUMNS) - set(rows[0]))} missing")
+    rows = read_table(path, COLUMNS, "scorecard")
     for r in rows:
         for key in ("thesis", "value", "tolerance"):
             r[key] = float(r[key])
@@ -600,10 +597,7 @@ def read_setup(path: Path) -> list[dict]:
         One dict per input keyed by :data:`SETUP_COLUMNS`; ``thesis``, ``value``, ``tolerance`` as floats,
         ``agrees`` as bool.
     """
-    path = Path(path)
-    rows = _read_csv(path)
-    if rows and set(SETUP_COLUMNS) - set(rows[0]):
-        raise ValueError(f"{path}: set-up columns {sorted(set(SETUP_COLUMNS) - set(rows[0]))} missing")
+    rows = read_table(path, SETUP_COLUMNS, "set-up")
     for r in rows:
         for key in ("thesis", "value", "tolerance"):
             r[key] = float(r[key])
