@@ -1,12 +1,13 @@
 """MPC solve time per 1 ms sample (issue target: p99 <= 1 ms on the 2-core machine) over the benchmark's nominal
-cases with every start configuration and payload, and the time of the same loop under the LQR, in one run.
+cases (every payload and start configuration, the circle once per distinct start, as the grid runs them), and the
+time of the same loop under the LQR, in one run.
 
 The timings are the controller's own per-sample wall times (filtered estimate, QP gradient, OSQP solve), kept by
 :class:`flexlib.control.mpc.MPC` and summarised by ``run_case``; they never enter the tracked tables.
 """
 import numpy as np
 
-from flexlib.studies.benchmark.runner import simulate_case, run_case
+from flexlib.studies.benchmark.runner import distinct_configs, simulate_case, run_case
 from flexlib.studies.benchmark.tasks import CONFIGS
 
 TASKS = ("joint_large", "cart_short", "tip_impulse", "circle")
@@ -17,7 +18,7 @@ def main():
     all_t, rows = [], []
     for task in TASKS:
         for payload in (0.0, 1.0, 2.0):
-            for config in CONFIGS:
+            for config in distinct_configs(task, list(CONFIGS)):
                 sim = simulate_case("mpc", task, payload, config)
                 t = np.asarray(sim["controller"].solve_times_s) * 1e3
                 all_t.append(t)
