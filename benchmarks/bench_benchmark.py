@@ -24,12 +24,12 @@ def closed_loop_speed() -> None:
     task = B.Task("hold5", "joint", duration_s=5.0, move_s=2.0, joint_delta=tuple(np.radians([10, -10, 10])))
     for name in B.CONTROLLERS:
         sim = B.simulate_case(name, task, 2.0, "D_start")   # compiles (or loads) the kernels once
-        model, ctrl = sim["truth_model"], sim["controller"]
+        model, ctrl, sensor = sim["truth_model"], sim["controller"], sim["sensor"]
         y0 = np.r_[sim["run"].q[0], sim["run"].qd[0]]
-        sensor = fl.control.loop.JointSensor(model, B.controllers.inclination_matrix(model))
 
         def run():
             ctrl.reset()
+            sensor.reset()
             fl.control.loop.closed_loop(model, ctrl, 5.0, y0, Ts=1e-3, sensor=sensor, torque_limit=sim["limits"])
 
         loop = best_of(run, 3)

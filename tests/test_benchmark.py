@@ -227,3 +227,29 @@ def test_composite_design_rule_keeps_its_linearised_loop_stable():
     assert heavy["rho_composite_1hz"] > 1.0                                       # 1 Hz: unstable with 2 kg
     assert heavy["slow_hz"] == 0.5 and heavy["rho_composite"] < 1.0
     assert heavy["rho_fast"] < 1.0 and heavy["rho_slow"] < 1.0                    # each part alone is stable
+
+
+def test_the_gyro_channel_is_the_imu_rate_the_filters_model():
+    """The model-based filters read each link's in-plane gyro rate: with the IMU errors off it is the rate that
+    ``imu_rate_matrix`` predicts from the truth's state (two implementations of (C.7) differentiated), and it is
+    not the link-end rate (the IMUs sit inboard of the ends)."""
+    from flexlib.control.linear import imu_rate_matrix, inclination_matrix
+    from flexlib.studies.benchmark.sensors import BenchmarkSensors
+    sim = B.simulate_case("pd", "joint_large", 1.0, "D_start")
+    m, run = sim["truth_model"], sim["run"]
+    s = BenchmarkSensors(m, run.t.size, 1e-3, 3, noise_scale=0.0)
+    n, N = 3, m.N
+    out, rows = np.zeros(9 * n), []
+    for k in range(0, run.t.size, 250):
+        s.step.fn(k, run.y[k], s.step.params, s.step.state, out, np.zeros(0))
+        rows.append((out[2 * n:3 * n].copy(), out[6 * n:9 * n:3].copy(), run.y[k, N:]))
+    meas, gyro_x, qd = (np.array(a) for a in zip(*rows))
+    np.testing.assert_array_equal(meas, gyro_x)                                  # the slot is the gyro's x channel
+    # the suite turns each frame by atan of the elastic slopes w', the linear map by w' itself: the rates differ by
+    # a factor 1/(1 + w'^2), so by at most |rate| w'^2 (the slopes here stay below 0.05 rad)
+    C_el = imu_rate_matrix(m).copy()
+    C_el[:, :n] = 0.0
+    slope = np.max(np.abs(run.y[::250, :N] @ C_el.T))
+    assert slope < 0.05
+    np.testing.assert_allclose(meas, qd @ imu_rate_matrix(m).T, rtol=2 * slope**2, atol=1e-12)
+    assert np.max(np.abs(meas - qd @ inclination_matrix(m).T)) > 1e-4           # inboard: not the end's rate

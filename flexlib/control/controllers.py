@@ -24,11 +24,13 @@ come from stated rules, the same for every task (never tuned per task):
     python-control ``dlqr``), Bryson weights (joint error 0.01 rad, modal 5 mm, rates 0.1 rad/s and 0.05 m/s, torque
     the joint limit), on the filtered estimate of a scheduled steady-state Kalman filter
     (:func:`flexlib.control.linear.estimator_schedule`: the model linearised about its static equilibria every 0.25
-    s along the reference, the point nearest in time in force) from the encoders q and the link-end inclinations θ
-    (ideal: :mod:`flexlib.studies.benchmark.sensors`), not the encoder-difference rates: torque-disturbance 1 % of
-    the limit, sensor noise 1e-5 rad and 1e-3 rad. The elastic reference is the static deflection along the
-    reference. (With one Kalman predictor linearised at the target, as before 22 Dec 2026, the loop left the bounded
-    region on the 2 m/s circle: the same gain on the true state stayed bounded, so the predictor was at fault.)
+    s along the reference, the point nearest in time in force) from the encoders q and the gyros' in-plane rates ω
+    at the IMUs (:func:`flexlib.control.linear.imu_rate_matrix`), not the encoder-difference rates:
+    torque-disturbance 1 % of the limit, noise 1e-5 rad on the encoders and 0.3 rad/s on the gyros (detuned against
+    the truth's unmodelled modes, :data:`flexlib.control.linear.KALMAN_SIGMAS`). The elastic reference is the static
+    deflection along the reference. (With one Kalman predictor linearised at the target, as before 22 Dec 2026, the
+    loop left the bounded region on the 2 m/s circle: the same gain on the true state stayed bounded, so the
+    predictor was at fault.)
 ``composite``
     Singular-perturbation composite control (Siciliano & Book 1988): slow part the rigid computed torque ``ct``,
     fast part a discrete LQR on the flexible (boundary-layer) subsystem of the linearised model, acting on the modal
@@ -36,12 +38,13 @@ come from stated rules, the same for every task (never tuned per task):
     reference). The slow bandwidth is the first of 1, 0.5, 0.25 Hz whose linearised composite loop is stable
     (:func:`composite_stability`: with 1 Hz the loaded designs are unstable). The slow part has priority at the
     torque limit: the fast part gets only the torque the slow part leaves (plain clipping of the sum left the arm
-    2.6 m off after the 0 kg tip impulse from ``horizontal``, saturated on 2508 of 3000 samples). Uses the flexible
+    2.6 m off after the 0 kg tip impulse from ``horizontal``, saturated on 2508 of 3000 samples, measured with the
+    ideal inclination the filters read until 22 Dec 2026). Uses the flexible
     model (Beyond the thesis).
 
-The measurement is a mapping with ``"q"``, ``"qd"`` (joint encoders and their difference over the sample) and
-``"incl"`` (absolute inclination of every link's end, rad: the quantity the IMU fusion of Paper D estimates; an
-ideal sensor), plus the raw IMU channels for the compensated cascade (:mod:`flexlib.studies.benchmark.sensors`).
+The measurement is a mapping with ``"q"``, ``"qd"`` (joint encoders and their difference over the sample),
+``"imu_rate"`` (each link's in-plane gyro rate at its IMU, rad/s) and the raw IMU channels for the compensated
+cascade (:mod:`flexlib.studies.benchmark.sensors`: the virtual lab's sensors, nothing ideal).
 """
 from __future__ import annotations
 
@@ -401,7 +404,7 @@ class LQRObserver(_Base):
         c = np.ascontiguousarray
         self.x_ref_abs = _quasi_static_reference(design, tj, pts)
         self._set_step(_ck.lqr_step, (Pe, c(self.K), c(self.x_ref_abs), c(self.u_ff),
-                                      c(design.limits, dtype=float)), x0, n, inputs={"q": 0, "qd": n, "incl": 2 * n})
+                                      c(design.limits, dtype=float)), x0, n, inputs={"q": 0, "qd": n, "imu_rate": 2 * n})
 
 
 class Composite(_Base):
@@ -426,7 +429,7 @@ class Composite(_Base):
         c = np.ascontiguousarray
         self._set_step(_ck.model_steps(design.model.kernels)[1],
                        (_ct_params(design, self.kp, self.kd), Pe, c(self.Kf), c(f, dtype=np.int64), c(xf_ref),
-                        c(design.limits, dtype=float)), x0, n, inputs={"q": 0, "qd": n, "incl": 2 * n})
+                        c(design.limits, dtype=float)), x0, n, inputs={"q": 0, "qd": n, "imu_rate": 2 * n})
 
 
 #: slow-part bandwidths the composite tries, first to last: the first whose linearised loop is stable is kept

@@ -1,8 +1,9 @@
 """Linear design tools of the benchmark's model-based controllers (LQR, composite, MPC); Beyond the thesis.
 
 The linearisation of the assumed-modes design model (Paper C, Eq. (C.60)) about its static equilibria, the
-zero-order-hold discretisation, the measurement matrix of what the filters read, encoders and inclinations ``[q, θ]`` (Eq. (D.4)), the noise
-and weight rules, a Riccati solver, and the scheduled steady-state Kalman filter built from them.
+zero-order-hold discretisation, the measurement matrix of what the filters read (encoders and gyro rates
+``[q, ω]``, (C.7) differentiated), the noise and weight rules, a Riccati solver, and the scheduled steady-state
+Kalman filter built from them.
 """
 from __future__ import annotations
 
@@ -10,7 +11,9 @@ import math
 
 import numpy as np
 
-__all__ = ["inclination_matrix", "linearise", "measurement_matrix", "measurement_rows", "kalman_noise", "bryson_weights", "zoh", "dare",
+from flexlib import lab
+
+__all__ = ["inclination_matrix", "imu_rate_matrix", "linearise", "measurement_matrix", "measurement_rows", "kalman_noise", "bryson_weights", "zoh", "dare",
            "schedule_times", "estimator_schedule", "KALMAN_TORQUE_FRACTION", "KALMAN_SIGMAS", "KALMAN_STATE_FLOOR",
            "BRYSON_SCALES", "SCHEDULE_S"]
 
@@ -77,14 +80,44 @@ def linearise(model, q_r):
     return {"Ac": Ac, "Bc": Bc, "q_eq": q_eq, "qf_eq": qf_eq, "tau_eq": tau_eq[:n]}
 
 
-def measurement_matrix(model) -> np.ndarray:
-    """``C`` of what the model-based filters read of the sensor row: encoders ``q`` and link-end inclinations ``θ``.
+def imu_rate_matrix(model) -> np.ndarray:
+    """Linear map q̇ -> in-plane angular rate at each link's IMU: ``Σ_{j≤i} q̇_j + Σ_{j<i} w'_j(L_j) + w'_i(x_a,i)``.
 
-    The sensor row is ``[q, q̇, θ, ...]`` (:mod:`flexlib.studies.benchmark.sensors`); the filters read its rows
-    :func:`measurement_rows`, not the encoder-difference rate ``q̇``: that rate is the mean over the last sample,
-    half a sample late, and a filter that took it for the rate now made the LQR and MPC loops oscillate and
-    saturate (24 of 351 nominal cases unbounded, measured 22 Dec 2026); the encoders resolve 1e-7 rad, so the
-    filter differentiates them itself.
+    The gyro of link i sits at ``x_a,i = L_i + Δx_i`` along the link (the offsets of :data:`flexlib.lab.IMU_OFFSETS_M`,
+    Sec. D.4), so it turns with the slope of link i there, not at the link's end, and with the joints and the
+    end slopes of the links before it ((C.7) differentiated).
+
+    Parameters
+    ----------
+    model : AssumedModesModel
+        Model (its modes' slopes φ'_e at the ends and φ' at the IMUs).
+
+    Returns
+    -------
+    ndarray (n, N)
+        Beyond the thesis.
+    """
+    n, nf = model.n_links, model.n_modes
+    L = np.asarray(model.arm.length, float)
+    x_a = L + np.asarray(lab.IMU_OFFSETS_M, float)[:, 0]
+    C = np.zeros((n, model.N))
+    for i in range(n):
+        for j in range(i + 1):
+            C[i, j] = 1.0
+            slope = (model.modes[j].dphi(x_a[j])[:nf, 0] if j == i else model.modes[j].dphi_e[:nf])
+            C[i, n + j * nf:n + (j + 1) * nf] = np.asarray(slope, float)
+    return C
+
+
+def measurement_matrix(model) -> np.ndarray:
+    """``C`` of what the model-based filters read of the sensor row: encoders ``q`` and the gyros' rates ``ω``.
+
+    The benchmark's sensor row is ``[q, q̇, ω, ...]`` (:mod:`flexlib.studies.benchmark.sensors`): encoder angles,
+    the encoder difference over the sample, and each link's in-plane gyro rate at its IMU
+    (:func:`imu_rate_matrix`). The filters read ``q`` and ``ω`` (:func:`measurement_rows`), not the encoder
+    difference: that rate is the mean over the last sample, half a sample late, and a filter that took it for the
+    rate made the LQR and MPC loops oscillate and saturate (24 of 351 nominal cases unbounded, measured 22 Dec 2026);
+    the encoders resolve 1e-7 rad, so the filter differentiates them itself.
 
     Parameters
     ----------
@@ -98,7 +131,7 @@ def measurement_matrix(model) -> np.ndarray:
     """
     n, N = model.n_links, model.N
     return np.vstack([np.hstack([np.eye(N)[:n], np.zeros((n, N))]),
-                      np.hstack([inclination_matrix(model), np.zeros((n, N))])])
+                      np.hstack([np.zeros((n, N)), imu_rate_matrix(model)])])
 
 
 def measurement_rows(n: int) -> np.ndarray:
@@ -118,8 +151,15 @@ def measurement_rows(n: int) -> np.ndarray:
 
 
 #: Kalman design of the benchmark's estimators: torque-disturbance standard deviation as a fraction of the joint
-#: limit, and the standard deviations of the encoder (rad) and inclination (rad) measurements
-KALMAN_TORQUE_FRACTION, KALMAN_SIGMAS = 0.01, (1e-5, 1e-3)
+#: limit, and the standard deviations of the encoder (rad) and gyro-rate (rad/s) measurements. The gyro's 0.3 rad/s
+#: is a detuning, about 200 times the STIM300's white noise per 1 ms sample, chosen as the smallest of 2e-3, 2e-2,
+#: 0.1 and 0.3 rad/s with which LQR and MPC stay bounded on eight probe cases (22 Dec 2026; the 5 s joint move,
+#: cart_long, the tip impulse and the circle with 1 kg from D_start, the joint move with 2 kg from raised, the joint
+#: move and the tip impulse with 0 kg from horizontal, the circle with 0 kg): with 2e-3 or 2e-2 rad/s the filter's
+#: gain on the elastic rates passes the truth's unmodelled third mode per link (the design model has two) into the
+#: loop and both diverge on every probe case (observation spillover: against a two-modes-per-link truth the 2e-3
+#: rad/s design is stable); with 0.1 rad/s the LQR still diverges with 0 kg from horizontal
+KALMAN_TORQUE_FRACTION, KALMAN_SIGMAS = 0.01, (1e-5, 0.3)
 #: process-noise floor of the scheduled filters on every state, relative to the largest torque-noise variance
 KALMAN_STATE_FLOOR = 1e-6
 
@@ -135,7 +175,7 @@ def kalman_noise(limits):
     Returns
     -------
     tuple of ndarray
-        ``Q_N`` (n, n) N² m², ``R_N`` (2n, 2n) for ``[q, θ]``. Beyond the thesis.
+        ``Q_N`` (n, n) N² m², ``R_N`` (2n, 2n) for ``[q, ω]``. Beyond the thesis.
     """
     lim = np.asarray(limits, dtype=float)
     n = lim.size
@@ -297,7 +337,7 @@ def estimator_schedule(design, q_points, disturbance_sigma: float = 0.0) -> list
 
     At each point the design model is linearised about its static equilibrium (:func:`linearise`) and discretised
     at the sample period (:func:`zoh`); the filter gain ``M = P Cᵀ (C P Cᵀ + R_N)⁻¹`` comes from the a-priori
-    covariance P of the DARE with the noise of :func:`kalman_noise` and the measurement ``[q, θ]``
+    covariance P of the DARE with the noise of :func:`kalman_noise` and the measurement ``[q, ω]``
     (:func:`measurement_matrix`). With ``disturbance_sigma > 0`` the filter's state holds a constant joint-torque
     disturbance d beside x (``x⁺ = A x + B (u + d)``, d a random walk of that standard deviation per sample, as a
     fraction of each limit) and M has 2N + n rows. Beyond the thesis.

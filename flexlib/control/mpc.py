@@ -28,9 +28,9 @@ it); the horizon (:attr:`MPCSettings.horizon` samples) is what the torque limits
 condensed out: the QP in the scaled torques ``z = u / τ_max ∈ [-1, 1]^{nH}`` has the dense Hessian of its point
 (refreshed in the solver when the point changes) and a gradient linear in the estimate and the reference.
 
-**Estimate.** A scheduled steady-state Kalman filter on the encoders and the link-end inclinations of Paper D,
-Eq. (D.4), ``[q, θ]`` (not the encoder-difference rate, :func:`flexlib.control.linear.measurement_matrix`; noise
-model :func:`flexlib.control.linear.kalman_noise`):
+**Estimate.** A scheduled steady-state Kalman filter on the encoders and the gyros' in-plane rates at the IMUs,
+``[q, ω]`` (not the encoder-difference rate, :func:`flexlib.control.linear.measurement_matrix`; noise model
+:func:`flexlib.control.linear.kalman_noise`, the gyro noise detuned):
 measurement update with the filter gain of the point, then the point's affine prediction with the applied torque
 (or the design model's nonlinear step, :attr:`MPCSettings.nonlinear_prediction`).
 The estimate starts at rest on the start configuration (where the arm is), not on the compensated reference.
@@ -77,15 +77,16 @@ class MPCSettings:
         rigid reference's tip, rather than the rigid reference's joint angles.
     nonlinear_prediction : bool
         Predict the estimate to the next sample with the design model's own RK4 step instead of the point's
-        affine model. Measured on the benchmark (nominal truth): the 2 m/s circle ends 0.2 mm from its target
-        instead of 44 mm, but after the tip impulse the loop goes unbounded, so the default is off.
+        affine model. Measured on the benchmark (nominal truth, when the filter still read an ideal inclination):
+        the 2 m/s circle ended 0.2 mm from its target instead of 44 mm, but after the tip impulse the loop went
+        unbounded, so the default is off.
     disturbance_sigma : float
         Standard deviation per sample of the random walk of a constant joint-torque disturbance ``d`` that the
         Kalman filter estimates beside the state (``x⁺ = A x + B (u + d)``), as a fraction of each joint's limit
         (>= 0; 0: no disturbance model). The MPC then cancels ``d``, which removes most of the offset a wrong
-        payload or stiffness causes (not all of it: the filter weighs the encoders against the inclinations, which
-        the wrong model cannot both explain). Measured on the benchmark: on the soft truth with 2 kg (the
-        controller assumes 1 kg) the joint move ends 197 mm from the target with 0 and 53 mm with 0.002.
+        payload or stiffness causes: the joints end on their compensated targets, and what is left is the
+        compensation computed for the wrong payload. Measured on the benchmark: on the soft truth with 2 kg (the
+        controller assumes 1 kg) the joint move ends 446 mm from the target with 0 and 29 mm with 0.002.
     """
 
     horizon: int = 20
@@ -350,14 +351,14 @@ class MPC:
                 - p["SR"] @ self.Ur[k:k + H].ravel() + p["D"] @ xh[nx:])
 
     def __call__(self, t: float, m) -> np.ndarray:
-        """Torques (n,) N m at sample time t from the measurement mapping (``q``, ``qd``, ``incl``).
+        """Torques (n,) N m at sample time t from the measurement mapping (``q``, ``qd``, ``imu_rate``).
 
         Parameters
         ----------
         t : float
             Time, s.
         m : mapping
-            Measurement: joint angles (rad), rates (rad/s), link-end inclinations (rad).
+            Measurement: joint angles (rad), encoder-difference rates (rad/s), gyro rates at the IMUs (rad/s).
 
         Returns
         -------
@@ -367,12 +368,13 @@ class MPC:
         Raises
         ------
         ValueError
-            A measurement without the inclinations, or a QP the solver reports failed or non-finite.
+            A measurement without the gyro rates, or a QP the solver reports failed or non-finite.
         """
         t0 = time.perf_counter()
-        if "incl" not in m:
-            raise ValueError("MPC needs the link inclinations 'incl' in the measurement (a JointSensor row)")
-        y = np.concatenate((m["q"], m["incl"]))          # the encoder-difference rate is not read
+        if "imu_rate" not in m:
+            raise ValueError("MPC needs the gyros' in-plane rates 'imu_rate' in the measurement (the benchmark's "
+                             "sensor row, flexlib.studies.benchmark.sensors)")
+        y = np.concatenate((m["q"], m["imu_rate"]))      # the encoder-difference rate is not read
         k = min(int(round(t / self.Ts)), self.Xr.shape[0] - self.settings.horizon - 1)
         j = self._point_at(t)
         p = self.points[j]

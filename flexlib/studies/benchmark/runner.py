@@ -16,10 +16,10 @@ controller designed for the mid payload, 1 kg, whatever the case's payload is), 
 ``"damping_x0.5"`` / ``"damping_x2"`` (modal damping ratios) and ``"delay_+1"`` (one extra sample between the
 controller and the drives) and ``"noise_x3"`` (every IMU error three times the STIM300's). (Until 22 Dec 2026 the
 nominal truth was the design model itself: the model-based controllers were judged on the model they were designed
-on; and until 22 Dec 2026 every controller but the compensated cascade read ideal joint rates.) Every controller
-reads the virtual lab's sensors (:mod:`.sensors`): quantised joint encoders (one motor-encoder count through the
-gear), rates from encoder differences and the STIM300 IMUs; the link-end inclinations that the model-based
-controllers read are still ideal (:mod:`.sensors` says why).
+on; and until 22 Dec 2026 every controller but the compensated cascade read ideal joint rates, and LQR, composite
+and MPC an ideal link-end inclination.) Every controller reads only the virtual lab's sensors (:mod:`.sensors`):
+quantised joint encoders (one motor-encoder count through the gear), rates from encoder differences and the
+STIM300 IMUs.
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from flexlib.control.controllers import CONTROLLERS, Design, inclination_matrix
+from flexlib.control.controllers import CONTROLLERS, Design
 from .metrics import METRIC_NAMES, compute_metrics
 from flexlib.checks import count
 from flexlib.control.loop import closed_loop, stable_substeps
@@ -220,7 +220,7 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     -------
     dict
         ``run`` (SimResult or None when unstable), ``ref``, ``truth_model``, ``limits``, ``stable``, ``reason``,
-        ``tip`` (K, 2), ``feasibility`` (dict).
+        ``tip`` (K, 2), ``feasibility`` (dict), ``controller`` and ``sensor`` (reset them before re-running).
 
     Raises
     ------
@@ -249,13 +249,14 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     y0[n:N] = truth_model.static_equilibrium(q_start)
     if any(ref.impulse_ns):
         y0[N:] = _impulse_velocity(truth_model, y0[:N], np.asarray(ref.impulse_ns, float))
-    # the virtual lab's encoders and IMUs (seeded per case) and the ideal link-end inclinations (.sensors)
-    sensor = BenchmarkSensors(truth_model, inclination_matrix(truth_model), int(round(task.duration_s / Ts)) + 1, Ts,
+    # the virtual lab's encoders and IMUs, seeded per case (.sensors)
+    sensor = BenchmarkSensors(truth_model, int(round(task.duration_s / Ts)) + 1, Ts,
                               case_seed(getattr(factory, "__name__", str(factory)), task.name, payload,
                                         tuple(np.round(q0, 9)), truth), noise_scale=tv.noise_factor)
     feas = _feasibility(design, arm_true, limits)
     ctrl.reset()
-    out = {"ref": ref, "truth_model": truth_model, "limits": limits, "feasibility": feas, "controller": ctrl}
+    out = {"ref": ref, "truth_model": truth_model, "limits": limits, "feasibility": feas, "controller": ctrl,
+           "sensor": sensor}
     # the coupled truth's stiffest mode keeps omega h <= 2 at the start (2 modes/link: ~195 Hz, one step at 1 ms;
     # 3 modes/link: 480-590 Hz, two steps; the clamped link modes, 195 Hz at most, are not the bound)
     substeps = stable_substeps(truth_model, Ts, q=q_start) * substep_factor
