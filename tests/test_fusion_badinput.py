@@ -71,6 +71,7 @@ VALID_CALLS = {
     "calibrate": (lambda: ((IMG, P3, CAM), {}), ["image", "cloud"]),
     "calibrate_multi": (lambda: (([IMG], [P3], CAM), {}), []),
     "detect_holes_image": (lambda: ((IMG, CAM), {}), ["image"]),
+    "detect_holes_board_first": (lambda: ((IMG, CAM), {}), ["image"]),
     "save_panels": (None, []),
     "plane_threshold": (lambda: ((0.01,), {}), []),
 }
@@ -142,7 +143,8 @@ def test_bad_input_raises_value_error_naming_the_argument(fn, arg, kind):
         func(*args, **kwargs)
     msg = str(exc.value)
     names_ok = [arg, "image", "cloud", "points"] if fn in ("calibrate", "as_scan", "detect_circles_image",
-                                                          "detect_holes_image") else [arg]
+                                                          "detect_holes_image", "detect_holes_board_first") \
+        else [arg]
     assert any(n in msg for n in names_ok), f"{fn}({arg}={kind}) message does not name {arg}: {msg}"
 
 

@@ -11,6 +11,7 @@ from .calibrate import CalibrationReport, MultiReport, as_scan, calibrate, calib
 from .camera import CameraIntrinsics, check_image, project_points, reprojection_error
 from .fuse import FusedCloud, colorize, select_in_box, select_in_mask
 from .holes_image import ImageHoles, detect_holes_image
+from .holes_board import detect_holes_board_first
 from .plane import PlaneFit, fit_plane_ransac, plane_threshold
 from .plots import save_panels
 from .geometry import (FusionError, compose, invert_transform, make_transform, pose_error, rigid_transform_svd,
@@ -25,7 +26,7 @@ from .target import CircleTarget, pattern_residual, sort_anticlockwise
 __all__ = [
     "BollardEstimate", "HorizontalPlane", "bollard_position", "horizontal_planes",
     "CalibrationReport", "MultiReport", "as_scan", "calibrate", "calibrate_multi",
-    "ImageHoles", "detect_holes_image", "PlaneFit", "fit_plane_ransac", "plane_threshold", "save_panels",
+    "ImageHoles", "detect_holes_image", "detect_holes_board_first", "PlaneFit", "fit_plane_ransac", "plane_threshold", "save_panels",
     "CameraIntrinsics", "check_image", "project_points", "reprojection_error",
     "FusedCloud", "colorize", "select_in_box", "select_in_mask",
     "FusionError", "compose", "invert_transform", "make_transform", "pose_error", "rigid_transform_svd",

@@ -214,7 +214,8 @@ def _board_mask(grey, centres, radii, i_hole, i_board, roi=None):
 def detect_holes_image(image, intr: CameraIntrinsics, target: CircleTarget = CircleTarget(), *,
                        distance_range=(0.7, 7.0), downscale: int = 2, max_pnp_residual_px: float = 2.0,
                        iterations: int = 3, outline: bool = True,
-                       outline_min_contrast: float = 12.0) -> ImageHoles:
+                       outline_min_contrast: float = 12.0, method: str = "plain",
+                       checker_square_m: float | None = None) -> ImageHoles:
     """Find and measure the target's holes in an image (beyond the thesis; replaces Sec. F.2.1's Hough step).
 
     Parameters
@@ -239,6 +240,13 @@ def detect_holes_image(image, intr: CameraIntrinsics, target: CircleTarget = Cir
     outline_min_contrast : float
         Smallest board-vs-background step (grey levels of the 8-bit image, > 0) for an outline profile to count
         and for a side to be kept (default 12, as for the hole outlines).
+    method : str
+        ``"plain"`` (default): this detector, made for a plain board round each hole; ``"board_first"``: the
+        detector for printed boards before textured scenes, :func:`flexlib.fusion.holes_board.detect_holes_board_first`
+        (issue 20), with ``distance_range``, ``checker_square_m``, ``outline`` and ``outline_min_contrast``
+        passed on (``downscale``, ``max_pnp_residual_px`` and ``iterations`` are this detector's own).
+    checker_square_m : float, optional
+        ``method="board_first"`` only: the square size of a checkerboard printed on the board, m.
 
     Returns
     -------
@@ -251,6 +259,14 @@ def detect_holes_image(image, intr: CameraIntrinsics, target: CircleTarget = Cir
     """
     import cv2
 
+    if method == "board_first":
+        from .holes_board import detect_holes_board_first
+
+        return detect_holes_board_first(image, intr, target, checker_square_m=checker_square_m,
+                                        distance_range=distance_range, outline=outline,
+                                        outline_min_contrast=outline_min_contrast)
+    if method != "plain":
+        raise FusionError(f"method must be 'plain' or 'board_first', got {method!r}")
     img = check_image(image, intr)
     if not isinstance(target, CircleTarget):
         raise FusionError(f"target must be a CircleTarget, got {type(target).__name__}")
