@@ -104,6 +104,13 @@ def test_no_board_is_refused():
             fu.detect_holes_board_first(img, INTR, TARGET, checker_square_m=sq)
 
 
+def test_a_checkerboard_without_its_square_size_is_refused(checker_scene):
+    # its squares form scaled copies of the hole pattern: only the board-first route may answer
+    p, img, truth = checker_scene
+    with pytest.raises(fu.FusionError, match="checkerboard is printed"):
+        fu.detect_holes_board_first(img, INTR, TARGET)
+
+
 def test_a_wrong_square_size_does_not_give_a_wrong_set(checker_scene):
     p, img, truth = checker_scene
     try:

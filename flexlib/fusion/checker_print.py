@@ -18,23 +18,46 @@ from .geometry import make_transform
 __all__: list = []
 
 
-def _lattice(pts):
-    """Integer lattice coordinates of checkerboard corners found in the image (their order not trusted):
-    nearest-neighbour spacing and direction, rounding, then a homography refitted three times. (ij, H) or None."""
+def _lattices(pts):
+    """Both lattice fits of :func:`_lattice` (basis from difference vectors; from nearest neighbours), those that
+    succeed."""
+    return [lat for lat in (_lattice(pts, basis) for basis in ("shortest", "nearest")) if lat is not None]
+
+
+def _lattice(pts, basis="shortest"):
+    """Integer lattice coordinates of checkerboard corners found in the image (their order not trusted): a basis of
+    the two shortest independent difference vectors, rounding, then a RANSAC homography refitted with re-rounding
+    four times. (ij, points, H) or None."""
     import cv2
 
     P = np.asarray(pts, float)
     if len(P) < 5:
         return None
-    D = np.linalg.norm(P[:, None] - P[None], axis=2)
-    np.fill_diagonal(D, np.inf)
-    nn = np.argmin(D, axis=1)
-    d0 = float(np.percentile(D[np.arange(len(P)), nn], 25))
-    v = P[nn] - P
-    th = np.angle(np.mean(np.exp(4j * np.arctan2(v[:, 1], v[:, 0])))) / 4
+    # a basis: the shortest difference vector and the shortest one at least 30 deg off it (a seed that skips
+    # corners along one direction gives a basis of one square by two; _densify tries the finer lattices)
     c0 = P[np.argmin(np.linalg.norm(P - P.mean(axis=0), axis=1))]
-    Rm = np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
-    ij = np.rint((P - c0) @ Rm.T / d0)
+    if basis == "shortest":
+        V = (P[:, None] - P[None]).reshape(-1, 2)
+        L = np.linalg.norm(V, axis=1)
+        V, L = V[L > 1e-6], L[L > 1e-6]
+        o = np.argsort(L, kind="stable")
+        a = V[o[0]]
+        cosang = np.abs(V[o] @ a) / (L[o] * L[o[0]])
+        second = np.nonzero(cosang < np.cos(np.radians(30)))[0]
+        if not second.size:
+            return None
+        b = V[o[second[0]]]
+        d0 = float(min(np.linalg.norm(a), np.linalg.norm(b)))
+        ij = np.rint(np.linalg.solve(np.column_stack([a, b]), (P - c0).T).T)
+    else:                                              # nearest-neighbour spacing and direction
+        D = np.linalg.norm(P[:, None] - P[None], axis=2)
+        np.fill_diagonal(D, np.inf)
+        nn = np.argmin(D, axis=1)
+        d0 = float(np.percentile(D[np.arange(len(P)), nn], 25))
+        v = P[nn] - P
+        th = np.angle(np.mean(np.exp(4j * np.arctan2(v[:, 1], v[:, 0])))) / 4
+        Rm = np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
+        ij = np.rint((P - c0) @ Rm.T / d0)
     keep = np.ones(len(P), bool)
     H = None
     for _ in range(4):
@@ -83,36 +106,48 @@ def _has_checkerboard(small, grey, min_corners=12):
     ok, corners, _ = cv2.findChessboardCornersSBWithMeta(small, (3, 3), cv2.CALIB_CB_LARGER)
     if not ok or corners is None:
         return False
-    lat = _lattice(corners.reshape(-1, 2).astype(float) * 2.0 + 0.5)
-    if lat is None:
-        return False
-    ij, P, H0 = lat
-    for fac in (1.0, 0.5, 2.0):
-        got = _densify(grey, H0 @ np.diag([fac, fac, 1.0]), ij / fac, P, 0.1)
-        if got is not None and len(got[0]) >= min_corners:
-            return True
+    for ij, P, H0 in _lattices(corners.reshape(-1, 2).astype(float) * 2.0 + 0.5):
+        for fx, fy in ((1.0, 1.0), (0.5, 1.0), (1.0, 0.5), (0.5, 0.5), (2.0, 2.0)):
+            got = _densify(grey, H0 @ np.diag([fx, fy, 1.0]), ij / [fx, fy], P, 0.1)
+            if got is not None and len(got[0]) >= min_corners:
+                return True
     return False
 
 
 def _checker_from_seed(corners, grey, intr, square):
     import cv2
 
-    lat = _lattice(corners.reshape(-1, 2).astype(float) * 2.0 + 0.5)
-    if lat is None:
+    lats = _lattices(corners.reshape(-1, 2).astype(float) * 2.0 + 0.5)
+    if not lats:
         return None, "checkerboard corners found but no lattice fits them"
-    ij, P, H0 = lat
-    # the seed's spacing may be two squares (a seed that skips corners) or half of one: the lattice whose
-    # points are most often X-junctions of alternating parity wins
-    best = None
-    for fac in (1.0, 0.5, 2.0):
-        H = H0 @ np.diag([fac, fac, 1.0])
-        got = _densify(grey, H, ij / fac, P, square)
-        if got is not None and (best is None or len(got[0]) > len(best[0])):
-            best = got
-    if best is None:
+    # the seed's spacing may be two squares (a seed that skips corners) or half of one, along either direction:
+    # every such lattice is densified, and the one with most X-junctions of alternating parity whose corners a
+    # PnP pose at the square size fits (a wrongly scaled lattice fits a homography, not a pose) wins
+    tried = []
+    for ij, P, H0 in lats:
+        for fx, fy in ((1.0, 1.0), (0.5, 1.0), (1.0, 0.5), (0.5, 0.5), (2.0, 2.0)):
+            got = _densify(grey, H0 @ np.diag([fx, fy, 1.0]), ij / [fx, fy], P, square)
+            if got is not None:
+                tried.append(got)
+    if not tried:
         return None, "checkerboard lattice: fewer than 5 corners pass the X-junction test"
-    cand, ref = best
-    return _lattice_pose(cand, ref, intr, square)
+    why = ""
+    for best in sorted(tried, key=lambda g: -len(g[0]))[:4]:
+        # a second round from the refined corners: the seed's homography may be pulled by stray seeds (a window
+        # grid behind the board), the refined corners' one is not
+        for _ in range(2):
+            cand, ref = best
+            H1, _ = cv2.findHomography(cand, ref, cv2.RANSAC, 2.0)
+            if H1 is None:
+                break
+            got = _densify(grey, H1, cand, ref, square)
+            if got is None or len(got[0]) <= len(cand):
+                break
+            best = got
+        out, why = _lattice_pose(*best, intr, square)
+        if out is not None:
+            return out, ""
+    return None, why
 
 
 def _densify(grey, H, ij, P, square):
@@ -183,6 +218,13 @@ def _lattice_pose(cand, ref, intr, square):
     """PnP of the refined lattice corners (either handedness; the one facing the camera), outliers dropped."""
     import cv2
 
+    # the corners one plane maps onto (RANSAC homography, 1.5 px in undistorted pixels) -- a corner mis-refined
+    # onto a neighbouring junction or a stray one is dropped before the PnP
+    f = 0.5 * (intr.fx + intr.fy)
+    und = intr.undistort_pixels(ref) * f
+    Hh, inl = cv2.findHomography(cand, und, cv2.RANSAC, 1.5)
+    if Hh is not None and inl is not None and inl.ravel().sum() >= 5:
+        cand, ref = cand[inl.ravel() > 0], ref[inl.ravel() > 0]
     best = None
     for sgn in (1.0, -1.0):                                              # the lattice's handedness on the board
         obj = np.column_stack([cand[:, 0] * square, sgn * cand[:, 1] * square, np.zeros(len(cand))])
