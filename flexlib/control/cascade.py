@@ -249,6 +249,7 @@ def design_cascade(arm, *, Ts: float = 1e-3, current_bandwidth_hz=500.0, velocit
       so the sampled loop gain ``k_pv Ts / J_hf`` must stay well below 1; the default ω_v is the largest with
       ``k_pv Ts / J_hf = hf_loop_gain`` (0.4), and ω_p = ω_v / 4. This is why the thesis warns that large
       feedback gains "may not be verified in practice because of the links' flexibilities" (Sec. D.3.2).
+
     The result is checked by :func:`verify_gains` (discrete, with delays, at J_min and J_max). Fig. D.3,
     Sec. D.3.2; the numbers are Beyond the thesis.
 

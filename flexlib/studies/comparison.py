@@ -4,10 +4,12 @@ Paper A (Secs. A.2.1.1-A.2.1.4) lists advantages and disadvantages of the four m
 them and concludes that benchmarking "is challenging without the development of suitable benchmark tests". This
 module measures them on three structures of the thesis:
 
+==========  =================================================================================================
 ``B_beam``  the Paper B cantilever (Sec. B.3) with its tip body (``body_kg + camera_kg`` as a point mass);
 ``link3``   link 3 of the lab arm with its boundary masses at the straight configuration (Eqs. (C.69)-(C.73),
             Table C.3, m_p = 2 kg);
 ``arm``     the whole lab arm, straight, joints locked, hubs 2 and 3 and the 2 kg payload (Table C.2).
+==========  =================================================================================================
 
 Methods and their resolution ``n``:
 
@@ -476,9 +478,11 @@ def fem_from_above(conv, rtol: float = ROUNDOFF_RTOL) -> dict:
     one, and refining the mesh lowers it. Both are tested on the signed relative error
     ``f_FEM / f_TMM - 1`` recomputed from the frequencies (``conv``'s ``err_f*`` columns are absolute values):
 
+    ==============  =============================================================================================
     ``above``       every FE frequency of every run is at least ``-rtol`` (eigen-solver round-off) above the TMM;
     ``decreasing``  per structure and frequency, the signed error does not grow as elements are added (to
                     ``rtol``).
+    ==============  =============================================================================================
 
     Either can fail: an FE model with lumped masses, a wrong element matrix or a wrong reference gives frequencies
     below the reference or errors that do not shrink (``tests/test_comparison.py`` builds such tables).

@@ -2,6 +2,7 @@
 
 The curated dataset ``data/A_review_catalogue/`` holds, in CSV files checked on load:
 
+============================  ====================================================================================
 ``studies.csv``               one row per (reference number, citing section) of Paper A: what that section says
                               about the study (modelling method, equations of motion, number of links, planar/3D,
                               deflection regime, control technique(s), control problem(s), experiment/simulation);
@@ -14,6 +15,7 @@ The curated dataset ``data/A_review_catalogue/`` holds, in CSV files checked on 
 ``techniques.csv``            model-based (Sec. A.3.1) and model-free (Sec. A.3.2) techniques, with a flag for the
                               ones of the lists that refer to Fig. A.1
 ``technique_properties.csv``  advantages and disadvantages of the two classes
+============================  ====================================================================================
 
 Every load validates the schema; a bad file raises :class:`CatalogueError` (a ``ValueError``) naming the file and
 the row. Paper A numbers its references 1..159 (the thesis text carries no bibliography, so the numbers are the

@@ -1,7 +1,7 @@
 """Virtual lab for Paper D: flexible truth arm + drives + cascade control + STIM300 IMUs + AT960 tracker.
 
 Truth model (higher fidelity than the estimator's rigid-link assumption)
------------------------------------------------------------------------
+------------------------------------------------------------------------
 * The lab arm of Paper C (``fl.lab.three_link_arm(payload_kg)``, 2 kg payload assumed: the thesis does not state
   the payload of the Paper D experiments) as an assumed-modes model with **three modes per link**
   (``fl.amm.AssumedModesModel(arm, n_modes=3)``, modes frozen at the start configuration), integrated by the

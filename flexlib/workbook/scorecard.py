@@ -3,6 +3,7 @@
 A row holds the thesis value (the *expected* value), the value the workbook computes, a unit, a tolerance and a
 status that is computed from them, never passed in. The status says what kind of agreement the row is:
 
+===============  ===============================================================================================
 ``match``        an independent prediction within the tolerance of the thesis value;
 ``fitted``       within tolerance, but the thesis value was used to fit a parameter (``fitted=`` says which):
                  agreement is expected, not evidence;
@@ -14,6 +15,7 @@ status that is computed from them, never passed in. The status says what kind of
                  counted and listed first in ``figures/REPRODUCTION.md``;
 ``mismatch``     outside the tolerance and nobody knows why (also: a fitted or constructed row that misses, or a
                  NaN value). A notebook's last cell asserts there is none.
+===============  ===============================================================================================
 
 The default tolerance is half a unit of the last digit the thesis prints (:func:`default_tolerance`, the one
 implementation of that rule in the package), so a thesis value is given as the string it is printed as
