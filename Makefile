@@ -5,6 +5,10 @@
 #                  tools/verify_tolerances.toml); prints a reproduction report, exits 1 on a change beyond tolerance
 #   make lab       JupyterLab on the notebooks (PORT=8888 by default; works as root and as a user)
 #   make browser-test  headless Chromium drives a real JupyterLab through the Paper C explorer
+#   make book      the workbook as a static HTML site, build/book/index.html, from the notebooks make figures
+#                  executed (runs make figures first if none); offline, Sphinx warnings are errors
+#   make book-test link check over build/book (pytest) + headless Chromium through the book (screenshots under
+#                  build/book-test/); builds the book first if there is none
 #   make benchmark the controller benchmark grid on Dask (results + figures under figures/A/)
 #   make data      regenerate the recorded datasets from the virtual lab (seeded)
 #   make bench     speed benchmarks (ratios in one run)
@@ -14,7 +18,7 @@ PY    := .venv/bin/python
 STAMP := .venv/.installed
 NOTEBOOKS := $(filter-out %.part1.ipynb %.part2.ipynb,$(wildcard notebooks/*.ipynb))
 
-.PHONY: setup figures verify test unit lab browser-test benchmark data bench strip clean
+.PHONY: setup figures verify test unit lab browser-test book book-test benchmark data bench strip clean
 
 setup: $(STAMP)
 
@@ -49,6 +53,15 @@ lab: $(STAMP)
 
 browser-test: $(STAMP)
 	$(PY) tools/browser_test.py
+
+book: $(STAMP)
+	@[ -f build/figures.stamp ] || $(MAKE) figures
+	$(PY) tools/build_book.py
+
+book-test: $(STAMP)
+	@[ -f build/book/index.html ] || $(MAKE) book
+	$(PY) -m pytest -q -p no:cacheprovider tests/test_book_links.py
+	$(PY) tools/book_test.py
 
 benchmark: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m flexlib.studies.benchmark

@@ -13,7 +13,8 @@ Generates the Sphinx sources into build/book-src/ and runs ``sphinx-build -W --k
 - the API reference of ``flexlib``, one page per subpackage, by autodoc + napoleon from the numpydoc docstrings;
 - Sphinx's own search (a static index, no server).
 
-Usage: python tools/build_book.py [--out build/book] [--jobs N]
+Usage: python tools/build_book.py [--out build/book] [--jobs N] [--papers C]   (--papers: a preview of some
+chapters in build/book-preview/)
 Fails with the reason when an executed notebook is missing or was executed from other sources than
 notebooks/ holds now (run ``make figures``), and on any Sphinx warning.
 """
@@ -23,6 +24,7 @@ import argparse
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -114,7 +116,8 @@ def opening(nb: dict) -> tuple[str, str]:
                 cur.append(line.strip())
         if cur:
             paras.append(" ".join(cur))
-        return title or "", paras[0] if paras else ""
+        first = paras[0] if paras else ""
+        return title or "", re.sub(r"(\*\*|__|`)", "", first)    # plain text: no Markdown emphasis or code marks
     return "", ""
 
 
@@ -324,8 +327,6 @@ def page_index(chapters: list[tuple[str, str, str]], results: list[str], data: s
 
 def _figure_key(name: str) -> tuple:
     """Thesis order of a figure name: "D.8" < "D.10" < "D.10a" < slugs ("D.broad_filters"), alphabetical."""
-    import re
-
     m = re.fullmatch(r"[A-F]\.(\d+)([a-z]?)(.*)", name)
     return (0, int(m.group(1)), m.group(2), m.group(3)) if m else (1, 0, "", name)
 
@@ -426,13 +427,15 @@ def build(out: Path, jobs: str) -> int:
 
 def main(argv: list[str]) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default=str(ROOT / "build" / "book"))
+    ap.add_argument("--out", default=None, help="output folder (default build/book; build/book-preview with --papers)")
     ap.add_argument("--jobs", default="2", help="sphinx-build -j (default 2)")
     ap.add_argument("--papers", default=None,
                     help="only these chapters, e.g. 'C' or 'AD' (a preview; the result pages keep every paper)")
     args = ap.parse_args(argv)
     global ONLY
     ONLY = args.papers
+    if args.out is None:   # a partial preview never replaces the complete book the tests check
+        args.out = str(ROOT / "build" / ("book-preview" if ONLY else "book"))
     start = time.perf_counter()
     try:
         chapters = generate()

@@ -34,17 +34,20 @@ nb_mime_priority_overrides = [("html", "application/vnd.jupyter.widget-view+json
 nb_output_stderr = "show"
 myst_enable_extensions = ["dollarmath", "amsmath"]
 myst_heading_anchors = 3
+myst_update_mathjax = False      # no MathJax 3 configuration: the site serves MathJax 2 (below)
 
-# MathJax 2 from the pinned jupyter-server-mathjax package (a relative path is served from _static)
+# MathJax 2 from the pinned jupyter-server-mathjax package (a relative path is served from _static): its one
+# combined configuration (TeX input, HTML-CSS output) with the STIX-Web fonts it ships. The blank reference font
+# MathJax measures against is declared local() instead of url('about:blank'), which Chromium refuses (and logs).
 mathjax_path = "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full"
 mathjax2_config = {
-    "HTML-CSS": {"availableFonts": [], "webFont": "STIX-Web", "imageFont": None},
+    "HTML-CSS": {"availableFonts": [], "webFont": "STIX-Web", "imageFont": None,
+                 "styles": {"@font-face": {"font-family": "MathJax_Blank", "src": "local('MathJax_Blank')"}}},
     "showMathMenu": False,
     "menuSettings": {"zoom": "None"},
+    "messageStyle": "none",
 }
 
-# members defined in each module only (not what a package re-exports through __all__: that is documented once,
-# where it is defined)
 autodoc_default_options = {"members": True, "undoc-members": False, "show-inheritance": True,
                            "member-order": "bysource", "ignore-module-all": True}
 autodoc_typehints = "description"
@@ -72,7 +75,9 @@ html_theme_options = {
     "launch_buttons": {},
     "navigation_with_keys": False,
 }
-html_sidebars = {"**": ["navbar-logo.html", "search-button-field.html", "sbt-sidebar-nav.html"]}
+html_sidebars = {"**": ["navbar-logo.html", "sbt-sidebar-nav.html"]}     # search: the header's field
 
 exclude_patterns = ["_build", "**.ipynb_checkpoints"]
 suppress_warnings: list[str] = []        # none accepted: the build runs with -W --keep-going
+# the light/dark switch starts from this mode (without it the theme logs "invalid theme mode" on a first visit)
+html_context = {"default_mode": "auto"}
