@@ -6,7 +6,7 @@
 #   make lab       JupyterLab on the notebooks (PORT=8888 by default; works as root and as a user)
 #   make browser-test  headless Chromium drives a real JupyterLab through the Paper C explorer
 #   make book      the workbook as a static HTML site, build/book/index.html, from the notebooks make figures
-#                  executed (runs make figures first if none); offline, Sphinx warnings are errors
+#                  executed (runs make figures first if one is missing); offline, Sphinx warnings are errors
 #   make book-test link check over build/book (pytest) + headless Chromium through the book (screenshots under
 #                  build/book-test/); builds the book first if there is none
 #   make benchmark the controller benchmark grid on Dask (results + figures under figures/A/)
@@ -54,8 +54,9 @@ lab: $(STAMP)
 browser-test: $(STAMP)
 	$(PY) tools/browser_test.py
 
+# make figures first only when an executed notebook is missing; tools/build_book.py refuses stale or incomplete ones
 book: $(STAMP)
-	@[ -f build/figures.stamp ] || $(MAKE) figures
+	@for nb in $(NOTEBOOKS); do [ -f build/notebooks/$$(basename $$nb) ] || { $(MAKE) figures; break; }; done
 	$(PY) tools/build_book.py
 
 book-test: $(STAMP)

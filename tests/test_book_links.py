@@ -7,10 +7,12 @@ from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote, urlsplit
 
+import sys
+
 import pytest
 
 BOOK = Path(__file__).resolve().parent.parent / "build" / "book"
-pytestmark = pytest.mark.skipif(not (BOOK / "index.html").exists(),
+needs_book = pytest.mark.skipif(not (BOOK / "index.html").exists(),
                                 reason="build/book/index.html is absent: run `make book` first")
 
 
@@ -69,6 +71,7 @@ def _broken(pages: dict[Path, _Page]) -> tuple[list[str], list[str], int]:
     return broken, remote, checked
 
 
+@needs_book
 def test_every_internal_link_and_resource_resolves():
     pages = _pages()
     assert (BOOK / "search.html") in pages and (BOOK / "searchindex.js").exists(), "site search is missing"
@@ -77,11 +80,13 @@ def test_every_internal_link_and_resource_resolves():
     assert not broken, f"{len(broken)} broken internal references, first ones:\n" + "\n".join(broken[:20])
 
 
+@needs_book
 def test_nothing_is_loaded_from_the_network():
     _, remote, _ = _broken(_pages())
     assert not remote, "resources loaded from the network (the book must work offline):\n" + "\n".join(remote[:20])
 
 
+@needs_book
 def test_book_has_every_chapter_and_generated_page():
     chapters = sorted(p.stem for p in (BOOK / "papers").glob("*.html"))
     sources = sorted(p.stem for p in (BOOK.parent.parent / "notebooks").glob("*.ipynb") if ".part" not in p.name)
@@ -96,7 +101,7 @@ def test_link_check_finds_a_broken_link(tmp_path, monkeypatch):
     """The checker itself: a page with a missing target, a missing anchor and a remote script is caught."""
     (tmp_path / "index.html").write_text('<a href="gone.html">x</a><a href="#nope">y</a><div id="here"></div>'
                                          '<a href="#here">ok</a><script src="https://cdn.example/x.js"></script>')
-    monkeypatch.setattr(__import__(__name__), "BOOK", tmp_path)
+    monkeypatch.setattr(sys.modules[__name__], "BOOK", tmp_path)
     pages = {tmp_path / "index.html": _parse(tmp_path / "index.html")}
     broken, remote, checked = _broken(pages)
     assert checked == 3 and len(broken) == 2 and len(remote) == 1, (broken, remote, checked)

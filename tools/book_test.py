@@ -198,6 +198,9 @@ def main() -> int:
             done[name] = check_page(driver, base, rel, name, checked)
             if done[name]["images"] == 0:
                 raise BookTestError(f"{name}: the chapter shows no figure")
+            first = driver.find_elements(By.CSS_SELECTOR, "figure img, img")[0]
+            driver.execute_script("arguments[0].scrollIntoView({block: 'center'});", first)
+            shot(driver, f"{name}_figure")
             if driver.find_elements(By.CSS_SELECTOR, ".math"):
                 wait_for(driver, lambda d: d.find_elements(By.CSS_SELECTOR, ".MathJax_SVG, .MathJax, "
                                                            "mjx-container"), 60, "MathJax to typeset", name)

@@ -376,6 +376,24 @@ def attach_figures(nb: dict, letter: str) -> tuple[int, int]:
     return sum(len(v) for v in after.values()), len(rest)
 
 
+WIDGET = "application/vnd.jupyter.widget-view+json"
+
+
+def static_widgets(nb: dict) -> int:
+    """A static page cannot run ipywidgets: each widget output becomes a note saying where it runs (its text
+    fallback is the widget's repr, ``interactive(children=(FloatSlider(...``, no help to a reader), and the saved
+    widget state is dropped. Returns the number of widgets replaced."""
+    n = 0
+    for cell in nb["cells"]:
+        for out in cell.get("outputs", []):
+            if WIDGET in out.get("data", {}):
+                out["data"] = {"text/plain": "[an interactive explorer (ipywidgets) is here when the notebook runs in "
+                                             "JupyterLab: make lab]"}
+                n += 1
+    nb.get("metadata", {}).pop("widgets", None)
+    return n
+
+
 def copy_mathjax() -> None:
     """MathJax 2 from the pinned jupyter-server-mathjax package (no CDN), without the unused SVG output."""
     import jupyter_server_mathjax
@@ -400,6 +418,7 @@ def generate() -> list[str]:
     for src, nb in notebooks:
         letter = src.name[0]
         placed, rest = attach_figures(nb, letter)
+        static_widgets(nb)
         (SRC / "papers" / src.name).write_text(json.dumps(nb, ensure_ascii=False), encoding="utf-8")
         print(f"[book] {src.name}: {placed} figures after the cell that saves them, {rest} in a last section",
               flush=True)
