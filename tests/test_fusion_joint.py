@@ -92,7 +92,7 @@ def test_quality_check_catches_a_wrong_extrinsic(yaw0):
     import importlib
 
     cm = importlib.import_module("flexlib.fusion.calibrate")
-    from flexlib.fusion.joint import quality_checks
+    from flexlib.fusion.joint_checks import quality_checks
 
     image, scan, intr, target, spec, c = yaw0
     o = cm._observe(image, fu.as_scan(scan, spec), intr, target, spec, 0)
@@ -162,14 +162,14 @@ def test_multi_pose_flags_inputs_that_do_not_describe_the_poses():
 
 
 def test_lopo_consistency_refuses_bad_arguments(obs_yaw0):
-    from flexlib.fusion import joint as J
+    from flexlib.fusion import joint as J, joint_checks as JC
 
     o, intr, target, c = obs_yaw0
     res = J.joint_estimate([o], target, intr)
     with pytest.raises(fu.FusionError, match="at least two poses"):
-        J.lopo_consistency([o], target, intr, res, {0: res.T_cam_lidar})
+        JC.lopo_consistency([o], target, intr, res, {0: res.T_cam_lidar})
     with pytest.raises(fu.FusionError, match="false_alarm"):
-        J.lopo_consistency([o, o], target, intr, J.joint_estimate([o, o], target, intr),
+        JC.lopo_consistency([o, o], target, intr, J.joint_estimate([o, o], target, intr),
                            {0: res.T_cam_lidar, 1: res.T_cam_lidar}, false_alarm=0.0)
 
 
@@ -202,7 +202,7 @@ def test_plane_square_root_rows_carry_the_per_return_sum_of_squares(obs_yaw0):
 
 
 def test_batched_sparse_jacobian_matches_plain_finite_differences(obs_yaw0):
-    from flexlib.fusion import joint as J
+    from flexlib.fusion import joint as J, joint_checks as JC
 
     o, intr, target, c = obs_yaw0
     T0 = fu.compose(o.image.T_cam_target, o.T_lidar_target0)
@@ -218,7 +218,7 @@ def test_batched_sparse_jacobian_matches_plain_finite_differences(obs_yaw0):
 
 
 def test_leave_one_out_refit_equals_a_full_refit():
-    from flexlib.fusion import joint as J
+    from flexlib.fusion import joint as J, joint_checks as JC
     import importlib
 
     cm = importlib.import_module("flexlib.fusion.calibrate")
@@ -226,7 +226,7 @@ def test_leave_one_out_refit_equals_a_full_refit():
     intr, target, spec = scenes[0][2], scenes[0][3], scenes[0][4]
     obs = [cm._observe(s[0], fu.as_scan(s[1], spec), intr, target, spec, 0) for s in scenes]
     res = J.joint_estimate(obs, target, intr)
-    T_gn = J.refit_without(obs, target, intr, res, 2)
+    T_gn = JC.refit_without(obs, target, intr, res, 2)
     full = J.joint_estimate([o for k, o in enumerate(obs) if k != 2], target, intr, T_init=res.T_cam_lidar,
                             T_lidar_target_init=[T for k, T in enumerate(res.T_lidar_target) if k != 2],
                             sigma_scales=res.extra["sigma_scales"])
@@ -235,7 +235,7 @@ def test_leave_one_out_refit_equals_a_full_refit():
     assert dt < 5e-5 and dr < 2e-3, (dt, dr)
     assert dt < dt0 or dt0 < 1e-5                                  # it moved towards the refit, not stayed put
     with pytest.raises(fu.FusionError, match="leave_out"):
-        J.refit_without(obs, target, intr, res, 4)
+        JC.refit_without(obs, target, intr, res, 4)
 
 
 def test_thick_board_aperture_model_removes_the_bias():
@@ -243,7 +243,7 @@ def test_thick_board_aperture_model_removes_the_bias():
 
     import importlib
 
-    from flexlib.fusion import joint as J
+    from flexlib.fusion import joint as J, joint_checks as JC
 
     cm = importlib.import_module("flexlib.fusion.calibrate")
     image, scan, intr, target, spec, c = study_scene("j20")                  # 15 mm board, 3 mrad divergence

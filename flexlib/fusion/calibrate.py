@@ -100,7 +100,7 @@ class MultiReport:
         6 x 6 covariance of the extrinsic (as :class:`CalibrationReport`).
     lopo_expected_px : dict
         Index -> RMS leave-one-pose-out residual that the *stated* noise predicts
-        (:func:`flexlib.fusion.joint.lopo_consistency`; empty with fewer than three poses).
+        (:func:`flexlib.fusion.joint_checks.lopo_consistency`; empty with fewer than three poses).
     lopo_d2 : dict
         Index -> chi-square statistic (8 degrees of freedom) of that pose's leave-one-pose-out residual under the
         stated noise.
@@ -256,7 +256,8 @@ def calibrate(image, cloud, intrinsics: CameraIntrinsics, target: CircleTarget =
         return _thesis(image, scan, intrinsics, target, refine, seed, lidar_options)
     if method != "joint":
         raise FusionError(f"method must be 'joint' or 'thesis', got {method!r}")
-    from .joint import joint_estimate, quality_checks
+    from .joint import joint_estimate
+    from .joint_checks import quality_checks
 
     o = _observe(image, scan, intrinsics, target, lidar_spec, seed)
     res = joint_estimate([o], target, intrinsics)
@@ -277,7 +278,7 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     three times the median) drop the pose.
 
     Model mismatch: with three or more poses, each pose's leave-one-pose-out residual is also set against the
-    residual its *stated* noise predicts (:func:`flexlib.fusion.joint.lopo_consistency`: LiDAR edge sigmas, the
+    residual its *stated* noise predicts (:func:`flexlib.fusion.joint_checks.lopo_consistency`: LiDAR edge sigmas, the
     image centres' sigmas, the extrinsic's stated-noise covariance from the other poses; chi-square with 8
     degrees of freedom at an overall false-alarm probability of 0.1 %). The fitted sigmas cannot show such an
     error: their variance components grow with the residual scatter, so a lens distortion or a board thickness
@@ -307,7 +308,8 @@ def calibrate_multi(images, clouds, intrinsics: CameraIntrinsics, target: Circle
     T_cam_lidar : (4, 4) ndarray
     report : MultiReport
     """
-    from .joint import joint_estimate, leave_one_out, lopo_consistency, quality_checks
+    from .joint import joint_estimate
+    from .joint_checks import leave_one_out, lopo_consistency, quality_checks
 
     images, clouds = list(images), list(clouds)
     if len(images) != len(clouds) or not images:
