@@ -59,12 +59,12 @@ from flexlib import lab
 from flexlib.control.cascade import (CascadeController, DeflectionCompensator, InclinationCompensator, design_cascade,
                                      joint_inertia_range)
 from flexlib.control.linear import (SCHEDULE_S, bryson_weights, estimator_schedule, inclination_matrix, linearise,
-                                   measurement_matrix, measurement_rows, schedule_times)
+                                   measurement_matrix, measurement_rows, schedule_times, zoh)
 from flexlib.control.loop import CompiledController
 from flexlib.models.modes import ModeTable
 
 __all__ = ["Design", "CONTROLLERS", "inclination_matrix", "shaper_impulses", "InclinationCompensator",
-           "composite_stability"]
+           "composite_stability", "composite_stability_along"]
 
 PD_BANDWIDTH_HZ = 1.0
 PD_DAMPING = 0.9
@@ -515,6 +515,49 @@ def composite_stability(design: Design) -> dict:
     out = {k: v for k, v in g.items() if k not in ("Kf", "f", "kp", "kd")}
     out.update(rho_composite_1hz=rho_first, tried=tuple(tried))
     return out
+
+
+def composite_stability_along(design: Design, spacing: float = SCHEDULE_S) -> dict:
+    """The composite's gains, designed at the target, checked along the reference: spectral radius of the
+    linearised composite loop at the static equilibria every ``spacing`` seconds (:func:`composite_stability` at
+    the target only).
+
+    At each point ``q_j`` the design model is linearised about its static equilibrium (ZOH at ``design.Ts``) and
+    closed with the composite law as the controller runs it: the slow part's ``M_rr(q_j)`` and ``∂g_r/∂q`` at
+    ``q_j`` with the gains and bandwidth chosen at the target, and the fast gain ``K_f`` of the target's boundary
+    layer. A radius above 1 at a point means the law is locally unstable there. Beyond the thesis.
+
+    Parameters
+    ----------
+    design : Design
+        Controller knowledge.
+    spacing : float
+        Time between the points, s.
+
+    Returns
+    -------
+    dict
+        ``t`` (points, s), ``rho`` (radius per point), ``slow_hz`` (the bandwidth chosen at the target).
+    """
+    g = _composite_gains(design, composite_stability(design)["slow_hz"])
+    n, N = design.n, design.model.N
+    tj, qj = schedule_times(design.ref, spacing)
+    rho = []
+    for q in qj:
+        lz = linearise(design.model, q)
+        A, B = zoh(lz["Ac"], lz["Bc"], design.Ts)
+        M = design.rigid(q, np.zeros(n))[0]
+        G = np.empty((n, n))
+        for j in range(n):
+            e = np.zeros(n)
+            e[j] = 1e-6
+            G[:, j] = (design.rigid(q + e, np.zeros(n))[2] - design.rigid(q - e, np.zeros(n))[2]) / 2e-6
+        K = np.zeros((n, 2 * N))
+        K[:, :n] = M * g["kp"] - G
+        K[:, N:N + n] = M * g["kd"]
+        K[:, g["f"]] += g["Kf"]
+        rho.append(float(np.max(np.abs(np.linalg.eigvals(A - B @ K)))))
+    return {"t": np.asarray(tj, float), "rho": np.asarray(rho), "slow_hz": g["slow_hz"]}
 
 
 def make_mpc(design: Design):
