@@ -16,18 +16,17 @@ from __future__ import annotations
 
 import functools
 import http.server
-import os
 import sys
 import threading
 import time
 from pathlib import Path
 from urllib.parse import urljoin, urlsplit
 
+from _chromium import headless_chromium
+
 ROOT = Path(__file__).resolve().parent.parent
 BOOK = ROOT / "build" / "book"
 OUT = ROOT / "build" / "book-test"
-CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
-CHROMEDRIVER = os.environ.get("CHROMEDRIVER", "/usr/bin/chromedriver")
 API_PAGE = "api/flexlib.models.html"
 SEARCH_QUERY = "scorecard"
 
@@ -49,20 +48,7 @@ def serve(directory: Path) -> tuple[http.server.ThreadingHTTPServer, str]:
 
 
 def browser():
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    for path in (CHROMIUM, CHROMEDRIVER):
-        if not Path(path).exists():
-            raise BookTestError(f"{path} is missing: install Debian's chromium and chromium-driver "
-                                "(tools/setup.sh does this)")
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--disable-gpu",
-                "--window-size=1400,1000", "--no-first-run", "--disable-extensions"):
-        opts.add_argument(arg)
-    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    return webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    return headless_chromium((1400, 1000), BookTestError, console_log=True)
 
 
 def wait_for(driver, condition, timeout: float, what: str, name: str):

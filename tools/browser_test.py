@@ -23,11 +23,11 @@ import time
 import urllib.request
 from pathlib import Path
 
+from _chromium import headless_chromium
+
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "build" / "browser-test"
 NOTEBOOK = "C_assumed_modes.ipynb"
-CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
-CHROMEDRIVER = os.environ.get("CHROMEDRIVER", "/usr/bin/chromedriver")
 RUN_TIMEOUT_S = 1200
 
 
@@ -78,19 +78,7 @@ def stop(proc: subprocess.Popen) -> None:
 
 
 def browser():
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    for path in (CHROMIUM, CHROMEDRIVER):
-        if not Path(path).exists():
-            raise BrowserTestError(f"{path} is missing: install Debian's chromium and chromium-driver "
-                                   "(tools/setup.sh does this)")
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--disable-gpu",
-                "--window-size=1500,1100", "--no-first-run", "--disable-extensions"):
-        opts.add_argument(arg)
-    return webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    return headless_chromium((1500, 1100), BrowserTestError)
 
 
 def wait_for(driver, condition, timeout: float, what: str):

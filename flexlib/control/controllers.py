@@ -419,8 +419,7 @@ class Composite(_Base):
     def __init__(self, design: Design):
         super().__init__(design)
         n = design.n
-        self.stability = composite_stability(design)
-        g = _composite_gains(design, self.stability["slow_hz"])
+        self.stability, g = _composite_design(design)
         self.kp, self.kd, self.Kf, self.f = g["kp"], g["kd"], g["Kf"], g["f"]
         f = self.f
         Pe, x0, tj, pts = _estimator_params(design)
@@ -438,6 +437,36 @@ COMPOSITE_SLOW_HZ = (1.0, 0.5, 0.25)
 COMPOSITE_FAST_SCALES = (0.005, 0.05)
 
 
+def _composite_feedback(design: Design, q, kp: float, kd: float) -> np.ndarray:
+    """The slow part's linearised state feedback at the joint angles q: ``[M_rr kp - ∂g_r/∂q, 0, M_rr kd, 0]``."""
+    n, N = design.n, design.model.N
+    M = design.rigid(q, np.zeros(n))[0]
+    G = np.empty((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1e-6
+        G[:, j] = (design.rigid(q + e, np.zeros(n))[2] - design.rigid(q - e, np.zeros(n))[2]) / 2e-6
+    K = np.zeros((n, 2 * N))
+    K[:, :n] = M * kp - G
+    K[:, N:N + n] = M * kd
+    return K
+
+
+def _composite_design(design: Design):
+    """The design rule of :func:`composite_stability`: ``(summary, gains)`` of the first stable slow bandwidth."""
+    tried = []
+    for hz in COMPOSITE_SLOW_HZ:
+        g = _composite_gains(design, hz)
+        tried.append(hz)
+        if hz == COMPOSITE_SLOW_HZ[0]:
+            rho_first = g["rho_composite"]
+        if g["rho_composite"] < 1.0:
+            break
+    out = {k: v for k, v in g.items() if k not in ("Kf", "f", "kp", "kd")}
+    out.update(rho_composite_1hz=rho_first, tried=tuple(tried))
+    return out, g
+
+
 def _composite_gains(design: Design, slow_hz: float) -> dict:
     """Slow and fast gains of the composite law and the linearised loops' spectral radii (:func:`composite_stability`)."""
     import control
@@ -453,17 +482,8 @@ def _composite_gains(design: Design, slow_hz: float) -> dict:
     Qf = np.diag(np.r_[np.full(m, 1 / sq**2), np.full(m, 1 / sv**2)])
     Af, Bf = A[np.ix_(f, f)], B[f]
     Kf = np.asarray(control.dlqr(Af, Bf, Qf, np.diag(1 / design.limits**2))[0])
-    q_eq = lin["x_eq"][:n]
-    M = design.rigid(q_eq, np.zeros(n))[0]
-    G = np.empty((n, n))
-    for j in range(n):
-        e = np.zeros(n)
-        e[j] = 1e-6
-        G[:, j] = (design.rigid(q_eq + e, np.zeros(n))[2] - design.rigid(q_eq - e, np.zeros(n))[2]) / 2e-6
-    K = np.zeros((n, 2 * N))
-    K[:, :n] = M * kp - G
-    K[:, N:N + n] = M * kd
-    K_slow = K.copy()
+    K_slow = _composite_feedback(design, lin["x_eq"][:n], kp, kd)
+    K = K_slow.copy()
     K[:, f] += Kf
     rho = lambda X: float(np.max(np.abs(np.linalg.eigvals(X))))
     fast_hz = np.abs(np.log(np.linalg.eigvals(Af).astype(complex))) / (2 * np.pi * design.Ts)
@@ -504,17 +524,7 @@ def composite_stability(design: Design) -> dict:
         bandwidth / lowest boundary-layer frequency), ``rho_composite_1hz`` (the loop with the 1 Hz slow part),
         ``tried`` (the bandwidths tried).
     """
-    tried = []
-    for hz in COMPOSITE_SLOW_HZ:
-        g = _composite_gains(design, hz)
-        tried.append(hz)
-        if hz == COMPOSITE_SLOW_HZ[0]:
-            rho_first = g["rho_composite"]
-        if g["rho_composite"] < 1.0:
-            break
-    out = {k: v for k, v in g.items() if k not in ("Kf", "f", "kp", "kd")}
-    out.update(rho_composite_1hz=rho_first, tried=tuple(tried))
-    return out
+    return _composite_design(design)[0]
 
 
 def composite_stability_along(design: Design, spacing: float = SCHEDULE_S) -> dict:
@@ -539,22 +549,13 @@ def composite_stability_along(design: Design, spacing: float = SCHEDULE_S) -> di
     dict
         ``t`` (points, s), ``rho`` (radius per point), ``slow_hz`` (the bandwidth chosen at the target).
     """
-    g = _composite_gains(design, composite_stability(design)["slow_hz"])
-    n, N = design.n, design.model.N
+    g = _composite_design(design)[1]
     tj, qj = schedule_times(design.ref, spacing)
     rho = []
     for q in qj:
         lz = linearise(design.model, q)
         A, B = zoh(lz["Ac"], lz["Bc"], design.Ts)
-        M = design.rigid(q, np.zeros(n))[0]
-        G = np.empty((n, n))
-        for j in range(n):
-            e = np.zeros(n)
-            e[j] = 1e-6
-            G[:, j] = (design.rigid(q + e, np.zeros(n))[2] - design.rigid(q - e, np.zeros(n))[2]) / 2e-6
-        K = np.zeros((n, 2 * N))
-        K[:, :n] = M * g["kp"] - G
-        K[:, N:N + n] = M * g["kd"]
+        K = _composite_feedback(design, q, g["kp"], g["kd"])
         K[:, g["f"]] += g["Kf"]
         rho.append(float(np.max(np.abs(np.linalg.eigvals(A - B @ K)))))
     return {"t": np.asarray(tj, float), "rho": np.asarray(rho), "slow_hz": g["slow_hz"]}

@@ -31,12 +31,19 @@ def inclination_matrix(model) -> np.ndarray:
     ndarray (n, N)
         Beyond the thesis.
     """
+    return _rotation_matrix(model, [md.dphi_e for md in model.modes])
+
+
+def _rotation_matrix(model, own_slopes) -> np.ndarray:
+    """Rows ``Σ_{j≤i} q_j + Σ_{j<i} φ'_{j,e} q_{f,j} + s_i q_{f,i}``: link i's frame rotation at the point where its own
+    mode slopes are ``own_slopes[i]`` (the end: φ'_e; an IMU: φ'(x_a))."""
     n, nf = model.n_links, model.n_modes
     C = np.zeros((n, model.N))
     for i in range(n):
         for j in range(i + 1):
             C[i, j] = 1.0
-            C[i, n + j * nf:n + (j + 1) * nf] = np.asarray(model.modes[j].dphi_e, float)[:nf]
+            slope = own_slopes[j] if j == i else model.modes[j].dphi_e
+            C[i, n + j * nf:n + (j + 1) * nf] = np.asarray(slope, float)[:nf]
     return C
 
 
@@ -97,16 +104,8 @@ def imu_rate_matrix(model) -> np.ndarray:
     ndarray (n, N)
         Beyond the thesis.
     """
-    n, nf = model.n_links, model.n_modes
-    L = np.asarray(model.arm.length, float)
-    x_a = L + np.asarray(lab.IMU_OFFSETS_M, float)[:, 0]
-    C = np.zeros((n, model.N))
-    for i in range(n):
-        for j in range(i + 1):
-            C[i, j] = 1.0
-            slope = (model.modes[j].dphi(x_a[j])[:nf, 0] if j == i else model.modes[j].dphi_e[:nf])
-            C[i, n + j * nf:n + (j + 1) * nf] = np.asarray(slope, float)
-    return C
+    x_a = np.asarray(model.arm.length, float) + np.asarray(lab.IMU_OFFSETS_M, float)[:, 0]
+    return _rotation_matrix(model, [md.dphi(x)[:, 0] for md, x in zip(model.modes, x_a)])
 
 
 def measurement_matrix(model) -> np.ndarray:

@@ -186,12 +186,20 @@ def case_design(task, payload_kg, config, *, truth: str = "nominal", Ts: float =
     Design
     """
     _, task, payload, q0 = _resolve("pd", task, payload_kg, config)
+    return _case(task, payload, q0, truth, Ts)[-1]
+
+
+def _case(task, payload: float, q0, truth: str, Ts: float):
+    """The truth variant, the true arm, the start, the reference, the true torque limits and the design of a case."""
     if truth not in TRUTHS:
         raise ValueError(f"truth must be one of {sorted(TRUTHS)}, got {truth!r}")
     tv = TRUTHS[truth]
     arm_true = lab_arm(max(0.0, payload + tv.payload_offset), tv.ei_factor, tv.damping_factor)
-    ref = task.reference(task.start(q0, arm_true.length), arm_true.length, Ts)
-    return _design(ref, torque_limits(arm_true), payload if tv.design_payload is None else tv.design_payload, Ts)
+    q_start = task.start(q0, arm_true.length)
+    ref = task.reference(q_start, arm_true.length, Ts)   # raises ValueError outside the workspace
+    limits = torque_limits(arm_true)
+    design = _design(ref, limits, payload if tv.design_payload is None else tv.design_payload, Ts)
+    return tv, arm_true, q_start, ref, limits, design
 
 
 def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal", Ts: float = 1e-3,
@@ -229,19 +237,10 @@ def simulate_case(controller, task, payload_kg, config, *, truth: str = "nominal
     """
     factory, task, payload, q0 = _resolve(controller, task, payload_kg, config)
     substep_factor = count("substep_factor", substep_factor)
-    if truth not in TRUTHS:
-        raise ValueError(f"truth must be one of {sorted(TRUTHS)}, got {truth!r}")
-    tv = TRUTHS[truth]
-    n_modes_truth, design_payload = tv.n_modes, tv.design_payload
-    arm_true = lab_arm(max(0.0, payload + tv.payload_offset), tv.ei_factor, tv.damping_factor)
-    lengths = arm_true.length
-    q_start = task.start(q0, lengths)
-    ref = task.reference(q_start, lengths, Ts)           # raises ValueError outside the workspace
-    limits = torque_limits(arm_true)
-    design = _design(ref, limits, payload if design_payload is None else design_payload, Ts)
+    tv, arm_true, q_start, ref, limits, design = _case(task, payload, q0, truth, Ts)
     ctrl = factory(design)
     # the truth is never the design model: three modes per link (the design has two), its own payload and EI
-    truth_model = AssumedModesModel(arm_true, n_modes=n_modes_truth, armature=joint_armature(arm_true),
+    truth_model = AssumedModesModel(arm_true, n_modes=tv.n_modes, armature=joint_armature(arm_true),
                                     q_r0=ref.q_target)
     N, n = truth_model.N, truth_model.n_links
     y0 = np.zeros(2 * N)
