@@ -561,6 +561,39 @@ def joint_armature(arm, drives: DriveSpec | None = None):
     return np.asarray(d.rotor_inertia, float)[:n] * np.asarray(arm.gear_ratio, float)[:n] ** 2
 
 
+def encoder_resolution(gear_ratio, bits: int | None = None) -> np.ndarray:
+    """Link-side step of each joint encoder: one count of a ``2**bits``-count motor encoder through the gear, rad.
+
+    ``2π / (N 2^bits)`` with the gear ratios ``N`` of Table 4.3 and the motor encoders' resolution of
+    :func:`lab_drives` (an assumption: the thesis prints none). The one place the formula lives: the cascade's and
+    the virtual lab's encoder models and the benchmark use it.
+
+    Parameters
+    ----------
+    gear_ratio : sequence of float (n,)
+        Gear ratios N_i (> 0).
+    bits : int, optional
+        Counts per motor revolution as a power of two, 1..32 (default: :func:`lab_drives`' ``encoder_bits``).
+
+    Returns
+    -------
+    numpy.ndarray (n,)
+        rad.
+
+    Examples
+    --------
+    >>> float(encoder_resolution([100.0], bits=20)[0]) == 2 * math.pi / (100 * 2**20)
+    True
+    """
+    from .checks import count
+
+    b = lab_drives().encoder_bits if bits is None else count("bits", bits, minimum=1, maximum=32)
+    N = np.asarray(gear_ratio, float)
+    if not np.all(np.isfinite(N) & (N > 0)):
+        raise ValueError(f"gear_ratio must hold finite ratios > 0, got {gear_ratio!r}")
+    return 2 * np.pi / (N * 2.0**b)
+
+
 def joint_torque_limits(arm, drives: DriveSpec | None = None, *, rating: str = "peak"):
     """Link-side torque limit of each joint drive, N m: the motor torque through the gearbox, capped by the gearbox.
 

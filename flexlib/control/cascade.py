@@ -332,8 +332,7 @@ def encoder_quantise(q, gear_ratio, bits: int):
     -------
     ndarray, same shape as ``q``: ``round(q N 2^bits / 2π) 2π / (N 2^bits)``. Beyond the thesis (sensor model).
     """
-    count("bits", bits, minimum=1, maximum=32)
-    res = 2 * np.pi / (np.asarray(gear_ratio, float) * 2.0**bits)
+    res = lab.encoder_resolution(gear_ratio, bits)
     return np.round(np.asarray(q, float) / res) * res
 
 
@@ -479,8 +478,7 @@ class CascadeController(CompiledController):
         self.tau_hold = np.zeros(n) if tau_hold is None else np.asarray(tau_hold, float).reshape(n)
         g = self.gains
         gain_t = self.eta * self.N * self.Kt
-        res = 2 * np.pi / (np.asarray(self.N, float) * 2.0 ** self.drives.encoder_bits) if self.quantise \
-            else np.zeros(n)
+        res = lab.encoder_resolution(self.N, self.drives.encoder_bits) if self.quantise else np.zeros(n)
         self._live = table is None
         Qd, QDd = (np.zeros((1, n)), np.zeros((1, n))) if table is None else table
         comp = compensation

@@ -189,7 +189,7 @@ class SensorSuite:
                                           self.Ts)
         self.trk_white = (1.0 if self.noise else 0.0) * rng.standard_normal((K, 2))
         self.gear = np.asarray(m.arm.gear_ratio, float)
-        self._enc_res = 2 * np.pi / (self.gear * 2.0**drv.encoder_bits)      # as flexlib.control.encoder_quantise
+        self._enc_res = lab.encoder_resolution(self.gear, drv.encoder_bits)
 
     @property
     def step(self) -> Step:

@@ -35,7 +35,7 @@ from flexlib.control.controllers import CONTROLLERS, Design
 from .metrics import METRIC_NAMES, compute_metrics
 from flexlib.checks import count
 from flexlib.control.loop import closed_loop, stable_substeps
-from flexlib.lab import joint_armature, lab_drives, three_link_arm
+from flexlib.lab import encoder_resolution as encoder_resolution_of, joint_armature, three_link_arm
 from flexlib.models.amm import AssumedModesModel
 from .sensors import BenchmarkSensors, case_seed
 from .tasks import CONFIGS, TASKS, Task, speed_limits, torque_limits
@@ -89,8 +89,8 @@ TRUTHS = {"nominal": Truth(),
 def encoder_resolution(arm) -> np.ndarray:
     """Link-side step of the joint encoders: one count of the motor encoder through the gear, rad (per joint).
 
-    ``2π / (2^bits N)`` with the motor encoders' resolution of :func:`flexlib.lab.lab_drives` (an assumption, 20 bit)
-    and the gear ratios of Table 4.3. Beyond the thesis.
+    :func:`flexlib.lab.encoder_resolution` of the arm's gear ratios (Table 4.3) with the motor encoders of
+    :func:`flexlib.lab.lab_drives` (an assumption, 20 bit). Beyond the thesis.
 
     Parameters
     ----------
@@ -102,7 +102,7 @@ def encoder_resolution(arm) -> np.ndarray:
     ndarray (n,)
         rad.
     """
-    return 2 * np.pi / (2.0 ** lab_drives().encoder_bits * np.asarray(arm.gear_ratio, dtype=float))
+    return encoder_resolution_of(arm.gear_ratio)
 
 
 @lru_cache(maxsize=64)
