@@ -3,6 +3,8 @@
 - :mod:`flexlib.amm.symbolic` — sympy derivation for n links and n_f modes, generated code cached on disk;
 - :mod:`flexlib.amm.numeric` — an independent numeric evaluation (automatic differentiation of the kinematics);
 - :mod:`flexlib.amm.model` — :class:`AssumedModesModel` (M, c, g, K, D, energies, simulation);
+- :mod:`flexlib.amm.statics`, :mod:`flexlib.amm.prescribed` — static deflection and the prescribed-motion
+  response (Eq. (E.8)) behind the model's methods;
 - :mod:`flexlib.amm.analysis` — linearisation, FFT of tip deflections;
 - :mod:`flexlib.amm.fe_arm` — an independent finite-element model of the arm with locked joints.
 """

@@ -17,6 +17,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import symbolic
+from .statics import ConvergenceError
 from .params import Energies, ModelParams, _nonneg, _positive, pack_params
 from .. import simulate as _sim
 
@@ -29,10 +30,6 @@ _COMPILED_FROM_CALLS = 20
 #: Status codes returned by the kernels (see :mod:`flexlib.amm.kernels`).
 _OK, _BAD_INPUT, _DIVERGED = 0, 1, 2
 _NO_LIMIT = np.array([-1.0])
-
-
-class ConvergenceError(RuntimeError):
-    """An iterative solve (e.g. :meth:`AssumedModesModel.static_equilibrium`) did not converge."""
 
 
 def jit_module(mod):
@@ -607,46 +604,9 @@ class AssumedModesModel:
         ConvergenceError
             If the residual does not fall below the tolerance in ``max_iter`` iterations.
         """
-        from flexlib import checks
+        from .statics import static_equilibrium
 
-        n, N = self.n_links, self.N
-        q_r = self._joint_vector("q_r", q_r)
-        tol = checks.positive("tol", tol)
-        max_iter = checks.count("max_iter", max_iter)
-        m = N - n
-        if not np.any(self.gravity_vector != 0):
-            return np.zeros(m)
-        q = np.zeros(N)
-        q[:n] = q_r
-        kf = self.k_diag[n:]
-        kern, p = self._kernels, self.params        # the compiled g(q) (equal to the generated code's)
-        zero, M_, c_, g_ = np.zeros(N), np.empty((N, N)), np.empty(N), np.empty(N)
-
-        def grav_f(qq):
-            kern.mcg(np.ascontiguousarray(qq, dtype=float), zero, p, M_, c_, g_)
-            return g_[n:].copy()
-
-        def resid(qf):
-            q[n:] = qf
-            return kf * qf + grav_f(q)
-
-        qf = np.zeros(m)
-        r = resid(qf)
-        scale = 1.0 + np.max(np.abs(r))
-        for _ in range(max_iter):
-            if np.max(np.abs(r)) <= tol * scale:
-                return qf
-            Jac = np.diag(kf)
-            for k in range(m):
-                e = np.zeros(m)
-                e[k] = 1e-6 * max(1e-3, abs(qf[k]))
-                Jac[:, k] += (grav_f(np.r_[q_r, qf + e]) - grav_f(np.r_[q_r, qf - e])) / (2 * e[k])
-            qf = qf - np.linalg.solve(Jac, r)
-            r = resid(qf)
-        if np.max(np.abs(r)) <= tol * scale:
-            return qf
-        raise ConvergenceError(f"static_equilibrium did not converge in max_iter={max_iter} iterations "
-                               f"(residual {np.max(np.abs(r)):.3e} N > tol * scale = {tol * scale:.3e} N)")
+        return static_equilibrium(self, q_r, tol=tol, max_iter=max_iter)
 
     # ------------------------------------------------------------------------------------------- prescribed joints
     def simulate_prescribed(self, t, q_r, qd_r, qdd_r, *, qf0=None, qfd0=None, method: str = "rk4",
@@ -686,77 +646,10 @@ class AssumedModesModel:
             torque that realises the motion, ``τ_r = M_rr q̈_r + M_rf q̈_f + c_r + g_r + D_r q̇_r`` (N m), and
             ``info["qdd_f"]`` (K, n n_f) the modal accelerations.
         """
-        from flexlib import checks
+        from .prescribed import simulate_prescribed
 
-        n, N = self.n_links, self.N
-        m = N - n
-        t = np.asarray(t, dtype=float)
-        if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)):
-            raise ValueError(f"t must be a finite 1-D time grid of at least 2 points, got shape {t.shape}")
-        dts = np.diff(t)
-        dt = float(dts.mean())
-        if not dt > 0 or np.max(np.abs(dts - dt)) > 1e-9 * max(dt, abs(t[-1])):
-            raise ValueError("t must be uniformly spaced and increasing")
-        K = t.size
-        arrs = []
-        for name, x in (("q_r", q_r), ("qd_r", qd_r), ("qdd_r", qdd_r)):
-            x = np.ascontiguousarray(x, dtype=float)
-            if x.shape != (K, n) or not np.all(np.isfinite(x)):
-                raise ValueError(f"{name} must be a finite ({K}, {n}) array (one row per time), got {x.shape}")
-            arrs.append(x)
-        QR, QDR, QDDR = arrs
-        substeps = checks.count("substeps", substeps)
-        qf0 = (self.static_equilibrium(QR[0]) if np.any(self.gravity_vector != 0) else np.zeros(m)) \
-            if qf0 is None else np.asarray(qf0, dtype=float)
-        qfd0 = np.zeros(m) if qfd0 is None else np.asarray(qfd0, dtype=float)
-        for name, x in (("qf0", qf0), ("qfd0", qfd0)):
-            if x.shape != (m,) or not np.all(np.isfinite(x)):
-                raise ValueError(f"{name} must be {m} finite modal values, got {x!r}")
-        yf0 = np.concatenate([qf0, qfd0])
-        YF = np.empty((K, 2 * m))
-        TAU = np.empty((K, n))
-        t0 = time.perf_counter()
-        info = {"dt": dt}
-        kern = self._kernels
-        if method in _sim.FIXED_STEP_TABLEAUS:
-            A, bw, cs = _sim.fixed_step_tableau(method)
-            h = dt / substeps
-            qdd_f = np.empty((K, m))
-            done = kern.prescribed_run(yf0, QR, QDR, QDDR, substeps, h, A, bw, cs, self.theta, YF, TAU, qdd_f)
-            if done < K - 1:
-                raise FloatingPointError(f"simulate_prescribed ({method}) diverged at t = {t[done]:.6g} s "
-                                         f"with step {h} s; use more substeps")
-            info.update(substeps=substeps, h=h, nfev=len(bw) * substeps * (K - 1))
-        elif method == "DOP853":
-            from scipy.interpolate import CubicHermiteSpline, CubicSpline
-
-            # q_r and q̇_r as Hermite cubics through their given derivatives, q̈_r as a cubic spline
-            sp_ = [CubicHermiteSpline(t, QR, QDR), CubicHermiteSpline(t, QDR, QDDR), CubicSpline(t, QDDR)]
-            tau_r = np.empty(n)
-
-            def f(tt, y):
-                out = np.empty(2 * m)
-                if not kern.prescribed_eval(sp_[0](tt), sp_[1](tt), sp_[2](tt), np.ascontiguousarray(y),
-                                            self.theta, out, tau_r):
-                    raise FloatingPointError(f"M_ff not positive definite at t = {tt:.6g} s")
-                return out
-
-            _, YF, nfev = _sim.reference(f, yf0, t, method="DOP853", rtol=rtol, atol=atol)
-            YF = np.ascontiguousarray(YF)
-            qdd_f = np.empty((K, m))
-            tmp = np.empty(2 * m)
-            for k in range(K):      # torques and modal accelerations at the grid
-                kern.prescribed_eval(QR[k], QDR[k], QDDR[k], YF[k], self.theta, tmp, TAU[k])
-                qdd_f[k] = tmp[m:]
-            info.update(nfev=nfev, rtol=rtol, atol=atol)
-        else:
-            raise ValueError(f"method must be 'rk4', 'rk8' or 'DOP853', got {method!r}")
-        wall = time.perf_counter() - t0
-        q = np.hstack([QR, YF[:, :m]])
-        qd = np.hstack([QDR, YF[:, m:]])
-        info.update(joint_torque=TAU, qdd_f=qdd_f)
-        en = self.energy(q, qd).as_dict() if energies else {}
-        return _sim.SimResult(t=t.copy(), q=q, qd=qd, energies=en, method=method, wall_s=wall, info=info)
+        return simulate_prescribed(self, t, q_r, qd_r, qdd_r, qf0=qf0, qfd0=qfd0, method=method, substeps=substeps,
+                                   energies=energies, rtol=rtol, atol=atol)
 
     # ------------------------------------------------------------------------------------------- sampled-data loops
     def _tau_full(self, tau) -> np.ndarray:
