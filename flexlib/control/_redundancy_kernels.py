@@ -105,10 +105,10 @@ def _rigid_mc_w(cs, sn, thd, L, m_rod, rot, m_tip, M, c, Jp, ap, base_a, Jb):
             ap[1] = base_a[1] - frac * L[i] * thd[i] * thd[i] * sn[i]
             for a in range(n):
                 c[a] += mass * (Jp[0, a] * ap[0] + Jp[1, a] * ap[1])
-                for b in range(n):
+                for b in range(a, i + 1):      # Jp[:, b > i] = 0; the lower triangle is mirrored below
                     M[a, b] += mass * (Jp[0, a] * Jp[0, b] + Jp[1, a] * Jp[1, b])
         for a in range(i + 1):
-            for b in range(i + 1):
+            for b in range(a, i + 1):
                 M[a, b] += rot[i]
         # advance the base of the next link
         for k in range(i + 1):
@@ -116,6 +116,9 @@ def _rigid_mc_w(cs, sn, thd, L, m_rod, rot, m_tip, M, c, Jp, ap, base_a, Jb):
             Jb[1, k] += L[i] * cs[i]
         base_a[0] += -L[i] * thd[i] * thd[i] * cs[i]
         base_a[1] += -L[i] * thd[i] * thd[i] * sn[i]
+    for a in range(n):                         # symmetric: the products commute exactly, so this is bit-equal
+        for b in range(a):
+            M[a, b] = M[b, a]
 
 
 @_njit(inline="always")
@@ -371,3 +374,77 @@ def _weighted_acc_k(q, qd, xdes, xddes, xdddes, L, W, z, proj, beta, Kp, Kv, lam
     return 0
 
 
+
+
+@_njit
+def _flex_wz_k(M, c, n, Kinv, gamma, W, z):
+    """The LMEE weight and task from M(q), c(q, q̇) of the flexible model (``FlexAware``): writes W (n, n), z (n).
+
+    ``W = M_rf K_ff⁻¹ M_fr + γ s M_rr`` with ``s = tr(M_rf K_ff⁻¹ M_fr) / tr(M_rr)``, ``z = -W⁻¹ M_rf K_ff⁻¹ c_f``
+    (W SPD: solved by Cholesky). Returns False if W is not positive definite.
+    """
+    N = M.shape[0]
+    tr_f = 0.0
+    tr_r = 0.0
+    for a in range(n):
+        for b in range(a, n):
+            s = 0.0
+            for k in range(n, N):
+                s += M[a, k] * Kinv[k - n] * M[b, k]
+            W[a, b] = s
+        tr_f += W[a, a]
+        tr_r += M[a, a]
+    sc = gamma * tr_f / tr_r
+    for a in range(n):
+        for b in range(a, n):
+            W[a, b] += sc * M[a, b]
+            W[b, a] = W[a, b]
+    # rhs r = M_rf K⁻¹ c_f, then W z = -r by Cholesky W = R Rᵀ (lower R in a work copy)
+    R = np.empty((n, n))
+    r = np.empty(n)
+    for a in range(n):
+        s = 0.0
+        for k in range(n, N):
+            s += M[a, k] * Kinv[k - n] * c[k]
+        r[a] = s
+    for j in range(n):
+        d = W[j, j]
+        for k in range(j):
+            d -= R[j, k] * R[j, k]
+        if not d > 0.0:
+            return False
+        R[j, j] = np.sqrt(d)
+        for i in range(j + 1, n):
+            s = W[i, j]
+            for k in range(j):
+                s -= R[i, k] * R[j, k]
+            R[i, j] = s / R[j, j]
+    for i in range(n):                     # R u = -r
+        s = -r[i]
+        for k in range(i):
+            s -= R[i, k] * z[k]
+        z[i] = s / R[i, i]
+    for i in range(n - 1, -1, -1):         # Rᵀ z = u
+        s = z[i]
+        for k in range(i + 1, n):
+            s -= R[k, i] * z[k]
+        z[i] = s / R[i, i]
+    return True
+
+
+@_njit
+def _quintic_k(coef, T, t, x, xd, xdd):
+    """A quintic ``Σ a_k s^k`` (coef (6, d)) and its two derivatives at the times t, held outside [0, T] (Horner)."""
+    d = coef.shape[1]
+    for i in range(t.size):
+        s = min(max(t[i], 0.0), T)
+        inside = 0.0 <= t[i] <= T
+        for j in range(d):
+            c0, c1, c2, c3, c4, c5 = coef[0, j], coef[1, j], coef[2, j], coef[3, j], coef[4, j], coef[5, j]
+            x[i, j] = c0 + s * (c1 + s * (c2 + s * (c3 + s * (c4 + s * c5))))
+            if inside:
+                xd[i, j] = c1 + s * (2.0 * c2 + s * (3.0 * c3 + s * (4.0 * c4 + s * 5.0 * c5)))
+                xdd[i, j] = 2.0 * c2 + s * (6.0 * c3 + s * (12.0 * c4 + s * 20.0 * c5))
+            else:
+                xd[i, j] = 0.0
+                xdd[i, j] = 0.0

@@ -34,7 +34,7 @@ import numpy as np
 from flexlib.models import kinematics as _kin
 
 from . import pseudoinverse as _pinv
-from ._redundancy_kernels import _clik_euler_k, _clik_rhs_k, _rigid_mc, _weighted_acc_k
+from ._redundancy_kernels import _clik_euler_k, _clik_rhs_k, _flex_wz_k, _quintic_k, _rigid_mc, _weighted_acc_k
 from .pseudoinverse import (SINGULAR_TOL, SingularJacobianError, _matrix, _nonneg, _spd,  # noqa: F401
                             _vec, acceleration_solution, gmke_acceleration, manipulability, manipulability_damping,
                             null_projector, pinv, projector_defects, velocity_solution, weighted_pinv)
@@ -432,7 +432,11 @@ def clik(q0, desired, t_end: float, *, lengths, settings: CLIKSettings, rigid: R
                                                 "give damping > 0 or w0/lambda_max (Eq. (E.22))")
                 return np.concatenate([y[n:], acc])
 
+        at = getattr(desired, "at", None)        # a one-time evaluation without validation (cartesian_quintic)
+
         def rhs(t, y):
+            if at is not None:
+                return rhs_at(t, y, *at(float(t)))
             return rhs_at(t, y, *(a[0] for a in _desired(desired, np.array([t]))))
 
         y0 = np.concatenate([q0, qd0])
@@ -489,10 +493,23 @@ def cartesian_quintic(x0, xf, t_f: float) -> Callable:
 
     x0, xf = _vec("x0", x0, 2), _vec("xf", xf, 2)
     coef = trajectory.quintic_coefficients(x0, xf, t_f)
+    T = float(t_f)
 
     def desired(t):
-        return trajectory.evaluate(coef, t_f, np.atleast_1d(np.asarray(t, dtype=float)))
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if t.ndim != 1 or not np.all(np.isfinite(t)):
+            raise ValueError(f"t must be a 1-D array of finite times (s), got {t!r}")
+        x, xd, xdd = np.empty((t.size, 2)), np.empty((t.size, 2)), np.empty((t.size, 2))
+        _quintic_k(coef, T, t, x, xd, xdd)        # compiled Horner form of trajectory.evaluate (equal to ~1e-15)
+        return x, xd, xdd
 
+    def at(t: float):
+        """x, ẋ, ẍ (2,) each at one time t (the adaptive integrator's per-stage call; no validation)."""
+        out = np.empty((3, 1, 2))
+        _quintic_k(coef, T, np.array([t]), out[0], out[1], out[2])
+        return out[0, 0], out[1, 0], out[2, 0]
+
+    desired.at = at
     return desired
 
 
@@ -614,6 +631,11 @@ class FlexAware:
         """
         n = self._n
         M, c = self._mc(q, qd)
+        if self._mcg is not None:                 # compiled (equal to the numpy lines below to ~1e-15)
+            W, z = np.empty((n, n)), np.empty(n)
+            if not _flex_wz_k(M, c, n, self._Kinv, self.gamma, W, z):
+                raise FloatingPointError("the LMEE weight W is not positive definite")
+            return W, z
         Mrr, Mrf, cf = M[:n, :n], M[:n, n:], c[n:]
         B = Mrf * self._Kinv
         Wf = B @ Mrf.T

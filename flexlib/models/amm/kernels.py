@@ -218,6 +218,30 @@ def tips(q, p, out):
         out[2 * i + 1] = V[TIPS[i], 1]
 
 
+def tips_many(Q, p, out):
+    """:func:`tips` for every row of Q (K, N) into out (K, 2 len(TIPS)) (the same arithmetic row by row).
+
+    Parameters
+    ----------
+    Q : numpy.ndarray, shape (K, N)
+        Generalised coordinates, one state per row [rad, m].
+    p : numpy.ndarray, shape (N_PARAMS,)
+        Parameter vector.
+    out : numpy.ndarray, shape (K, 2 * len(TIPS))
+        Output: the link tip coordinates [m].
+
+    Returns
+    -------
+    None
+    """
+    V = np.empty((NV, 2))
+    for k in range(Q.shape[0]):
+        pos(Q[k], p, V)
+        for i in range(TIPS.shape[0]):
+            out[k, 2 * i] = V[TIPS[i], 0]
+            out[k, 2 * i + 1] = V[TIPS[i], 1]
+
+
 # ----------------------------------------------------------------------------------------------- linear algebra
 def chol_solve(A, b, off, m):
     """Solve ``A[s, s] x = b[s]`` for the block ``s = off:off+m`` of a symmetric positive definite A, in place.

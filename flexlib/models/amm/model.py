@@ -356,6 +356,9 @@ class AssumedModesModel:
         out = np.empty((flat.shape[0], 2 * self.n_links))
         tmp = np.empty(2 * self.n_links)
         fn = self._fn_for(flat.shape[0])
+        if fn is self._jit:                  # compiled: one call for all rows
+            fn.tips_many(np.ascontiguousarray(flat), self.params, out)
+            return out.reshape(q.shape[:-1] + (self.n_links, 2))
         for k, qk in enumerate(flat):
             fn.tips(qk, self.params, tmp)
             out[k] = tmp
