@@ -219,7 +219,7 @@ def tips(q, p, out):
 
 
 def tips_many(Q, p, out):
-    """:func:`tips` for every row of Q (K, N) into out (K, 2 len(TIPS)) (the same arithmetic row by row).
+    """Tip positions, Eq. (C.4), of every row of Q (K, N) into out (K, 2 len(TIPS)): :func:`tips` row by row.
 
     Parameters
     ----------
