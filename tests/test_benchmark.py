@@ -229,6 +229,29 @@ def test_composite_design_rule_keeps_its_linearised_loop_stable():
     assert heavy["rho_fast"] < 1.0 and heavy["rho_slow"] < 1.0                    # each part alone is stable
 
 
+def test_composite_fast_part_regulates_about_the_slow_manifold():
+    """On the 2 m/s circle the composite's fast reference is the slow manifold, not the static deflection: the
+    inertial and centrifugal loads deflect the links by centimetres (against the static reference the fast part asks
+    joint 3 for over a fifth of its 55 N m); on a held configuration the two coincide. The loaded circle, unbounded with
+    the static reference and the point-model predictor, stays bounded and tracks to within 0.15 m RMS."""
+    from flexlib.control.controllers import Composite, _quasi_static_reference, _estimator_params
+    from flexlib.studies.benchmark.runner import case_design
+    d = case_design("circle", 2.0, "D_start")
+    c = Composite(d)
+    _, _, tj, pts = _estimator_params(d)
+    static = _quasi_static_reference(d, tj, pts)[:, c.f]
+    m = c.xf_ref.shape[1] // 2
+    gap = np.max(np.abs(c.xf_ref[:, :m] - static[:, :m]))
+    assert 0.03 < gap < 0.2
+    assert np.max(np.abs((c.xf_ref - static) @ c.Kf.T)[:, 2]) > 0.2 * d.limits[2]   # what the old reference cost
+    held = case_design("tip_impulse", 2.0, "D_start")
+    ch = Composite(held)
+    _, _, tj, pts = _estimator_params(held)
+    np.testing.assert_allclose(ch.xf_ref[:, :m], _quasi_static_reference(held, tj, pts)[:, ch.f][:, :m], atol=1e-9)
+    r = B.run_case("composite", "circle", 2.0, "D_start")
+    assert r["stable"] and r["tracking_rms_m"] < 0.15
+
+
 def test_the_gyro_channel_is_the_imu_rate_the_filters_model():
     """The model-based filters read each link's in-plane gyro rate: with the IMU errors off it is the rate that
     ``imu_rate_matrix`` predicts from the truth's state (two implementations of (C.7) differentiated), and it is

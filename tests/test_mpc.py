@@ -136,10 +136,11 @@ def test_doubling_riccati_matches_scipy_and_checks_its_residual(design):
         dare(np.diag([1.5, 0.5]), np.array([[0.0], [1.0]]), np.eye(2), np.eye(1))
 
 
-@pytest.mark.parametrize("controller", ["lqr", "mpc"])
+@pytest.mark.parametrize("controller", ["lqr", "mpc", "composite"])
 def test_model_based_controllers_stay_bounded_on_the_loaded_circle(controller):
     """The 2 m/s circle with 2 kg: with one Kalman predictor linearised at the target LQR and composite left the
     bounded region; with the filter scheduled along the reference the LQR stays bounded (issue 18, item 4), and so
-    does the MPC. (The composite, on the gyros since 22 Dec 2026, does not: the benchmark lists it.)"""
+    does the MPC. The composite (on the gyros since 22 Dec 2026) stays bounded since its fast part regulates about
+    the slow manifold and its filter predicts with the design model itself (issue 18, item 3)."""
     r = B.run_case(controller, "circle", 2.0, "D_start")
     assert r["stable"]

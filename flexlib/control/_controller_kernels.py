@@ -92,8 +92,11 @@ def model_steps(kern):
     -------
     tuple
         ``(ct_step, composite_step)``, numba functions with the :class:`flexlib.control.loop.Step` signature.
+        The composite's filter predicts with the design model's own Runge-Kutta step (``kern.rk_step``), not with
+        the scheduled point's affine model the LQR uses.
     """
     mcg_w = kern.mcg_w
+    rk_step = kern.rk_step
 
     @numba.njit(cache=False)
     def rigid_ct(k, m, Pc, tau):
@@ -119,7 +122,7 @@ def model_steps(kern):
 
     @numba.njit(cache=False)
     def composite_step(k, m, P, S, tau, log):
-        Pc, Pe, Kf, f, xf_ref, lim = P
+        Pc, Pe, Kf, f, xf_ref, lim, Pr = P
         xf = Pe[8]
         jp = _filter(k, m, Pe, S)
         rigid_ct(k, m, Pc, tau)
@@ -131,6 +134,17 @@ def model_steps(kern):
                 s += Kf[i, j] * (xf[f[j]] - xf_ref[kr, j])
             room = max(lim[i] - abs(tau[i]), 0.0)          # the slow part first: the fast part gets what is left
             tau[i] = min(max(tau[i] + min(max(-s, -room), room), -lim[i]), lim[i])
-        _predict(jp, Pe, tau, S)
+        # the prediction: one step of the design model itself from the filtered estimate under the held torque
+        # (its Coriolis, centrifugal and inertial terms along the moving arm, which the point's affine model lacks)
+        A, bw, theta, wk, h, Kst, tmp, taus = Pr
+        for i in range(S.size):
+            S[i] = xf[i]
+        for st in range(taus.shape[0]):
+            for i in range(n):
+                taus[st, i] = tau[i]
+        if not rk_step(S, taus, h[0], A, bw, theta, wk, Kst, tmp):
+            for i in range(S.size):              # M(q) not positive definite at the estimate: the point's model
+                S[i] = xf[i]
+            _predict(jp, Pe, tau, S)
 
     return ct_step, composite_step

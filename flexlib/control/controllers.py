@@ -34,8 +34,21 @@ come from stated rules, the same for every task (never tuned per task):
 ``composite``
     Singular-perturbation composite control (Siciliano & Book 1988): slow part the rigid computed torque ``ct``,
     fast part a discrete LQR on the flexible (boundary-layer) subsystem of the linearised model, acting on the modal
-    state estimated by the same scheduled Kalman filter (its deviation from the static deflection along the
-    reference). The slow bandwidth is the first of 1, 0.5, 0.25 Hz whose linearised composite loop is stable
+    state estimated by the scheduled Kalman filter's gains (its deviation from the slow manifold along the
+    reference: the static deflection plus, to first order, that of the reference's inertial and centrifugal loads,
+    :func:`_slow_manifold_reference`), the filter predicting with the design model's own RK4 step over the sample
+    instead of the point's affine model (Beyond the thesis). Until 23 Dec 2026 the fast part regulated the
+    deviation from the *static* deflection and the filter predicted with the point's static-equilibrium model: the
+    2 kg circle (2 m/s) left the bounded region. Measured on it (Python replica of the law, same sensors): with the
+    true state instead of the estimate bounded (tracking RMS 0.275 m); with a two-modes-per-link truth unbounded as
+    with three (no spillover); without torque limits diverged at 4.63 s; fast part off (the rigid computed torque)
+    bounded, 0.086 m; 1 Hz slow part bounded, 0.25 Hz unbounded; the loop linearised along the *moving*
+    reference with state feedback stable (frozen radius at most 0.9995, Lyapunov rate -1.6 /s) but with the
+    point-model filter in the loop above 1 on 55 % of the path (at most 1.0029); the filter on the noise-free
+    nominal motion off by 0.033 m in the modal coordinates (634 N m of fast torque on joint 1), and the static
+    deflection 0.069 m from that of the prescribed motion (44 of joint 3's 55 N m of fast torque; 14 N m against
+    the slow manifold). The model predictor alone gives the
+    true-state result (0.275 m), with the slow-manifold reference 0.086 m. The slow bandwidth is the first of 1, 0.5, 0.25 Hz whose linearised composite loop is stable
     (:func:`composite_stability`: with 1 Hz the loaded designs are unstable). The slow part has priority at the
     torque limit: the fast part gets only the torque the slow part leaves (plain clipping of the sum left the arm
     2.6 m off after the 0 kg tip impulse from ``horizontal``, saturated on 2508 of 3000 samples, measured with the
@@ -423,12 +436,49 @@ class Composite(_Base):
         self.kp, self.kd, self.Kf, self.f = g["kp"], g["kd"], g["Kf"], g["f"]
         f = self.f
         Pe, x0, tj, pts = _estimator_params(design)
-        # the fast part acts on the elastic deviation from the quasi-static deflection along the reference
-        xf_ref = _quasi_static_reference(design, tj, pts)[:, f]
+        # the fast part acts on the elastic deviation from the slow manifold along the reference
+        self.xf_ref = xf_ref = _slow_manifold_reference(design, tj, pts)[:, f]
         c = np.ascontiguousarray
         self._set_step(_ck.model_steps(design.model.kernels)[1],
                        (_ct_params(design, self.kp, self.kd), Pe, c(self.Kf), c(f, dtype=np.int64), c(xf_ref),
-                        c(design.limits, dtype=float)), x0, n, inputs={"q": 0, "qd": n, "imu_rate": 2 * n})
+                        c(design.limits, dtype=float), _model_predictor(design)), x0, n,
+                       inputs={"q": 0, "qd": n, "imu_rate": 2 * n})
+
+
+def _model_predictor(design: Design) -> tuple:
+    """Parameters of the composite filter's prediction: one RK4 step of the design model over the sample."""
+    from flexlib.models.simulate import fixed_step_tableau
+
+    m = design.model
+    A, bw, _ = fixed_step_tableau("rk4")
+    theta = np.ascontiguousarray(m.theta, dtype=float)
+    N = m.N
+    return (np.ascontiguousarray(A, dtype=float), np.ascontiguousarray(bw, dtype=float), theta,
+            m.kernels.workspace(theta), np.array([float(design.Ts)]), np.empty((bw.size, 2 * N)), np.empty(2 * N),
+            np.zeros((bw.size, N)))
+
+
+def _slow_manifold_reference(design: Design, tj, pts, every: int = 5) -> np.ndarray:
+    """The reference state ``[q_ref, q̄_f, q̇_ref, q̄̇_f]`` on the slow manifold of the design model.
+
+    ``q̄_f = q_f*(q_ref) - K_ff⁻¹ (M_fr(q) q̈_ref + c_f(q, q̇_ref))``: the static deflection plus, to first order, the
+    deflection of the reference's inertial and centrifugal loads (the MPC's elastic reference,
+    :meth:`flexlib.control.mpc.MPC._reference`, without its joint compensation); rates by differences. Evaluated
+    every ``every`` samples with the compiled ``mcg`` kernel and interpolated.
+    """
+    m, ref = design.model, design.ref
+    n, N, K = design.n, m.N, ref.t.size
+    X = _quasi_static_reference(design, tj, pts)
+    idx = np.unique(np.r_[np.arange(0, K, every), K - 1])
+    Mw, cw, gw = np.empty((N, N)), np.empty(N), np.empty(N)
+    kf = np.asarray(m.k_diag, float)[n:]
+    qf_i = np.empty((idx.size, N - n))
+    for r, k in enumerate(idx):
+        m.kernels.mcg(X[k, :N], np.r_[ref.qd[k], np.zeros(N - n)], m.params, Mw, cw, gw)
+        qf_i[r] = X[k, n:N] - (Mw[n:, :n] @ ref.qdd[k] + cw[n:]) / kf
+    X[:, n:N] = np.stack([np.interp(np.arange(K), idx, qf_i[:, i]) for i in range(N - n)], axis=1)
+    X[:, N + n:] = np.gradient(X[:, n:N], design.Ts, axis=0)
+    return X
 
 
 #: slow-part bandwidths the composite tries, first to last: the first whose linearised loop is stable is kept
