@@ -32,7 +32,8 @@ import numpy as np
 from ._validate import FusionError, positive
 from .camera import CameraIntrinsics, check_image, project_points
 from .holes_image import ImageHoles, _no_outline, _outline_fields
-from .checker_print import _checker_hypotheses, _has_checkerboard
+from .board_outline import _outline_poses
+from .checker_print import _checker_hypotheses, _has_checkerboard, _quick_rims
 from .hole_candidates import _candidate_sets, _same_set
 from .image_target import _grey, camera_target_pose
 from .rim_fit import fit_rim
@@ -53,7 +54,8 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
                              min_contrast: float = 10.0, centre_sigma_px: float = 0.2,
                              min_ray_fraction: float = 0.25, min_coverage: int = 5, radius_tol: float = 0.04,
                              max_edge_rms_px: float = 1.0, max_candidates: int = 120, min_outline_sides: int = 2,
-                             outline: bool = True, outline_min_contrast: float = 12.0) -> ImageHoles:
+                             outline: bool = True, outline_min_contrast: float = 12.0,
+                             outline_route: bool = True) -> ImageHoles:
     """Find the target's holes on a printed board before a textured scene: board first, rims ray by ray.
 
     Beyond the thesis (Sec. F.2.1 takes circle-Hough centres on a plain board); see the module docstring.
@@ -126,6 +128,8 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         raise FusionError(f"max_candidates must be an integer >= 4, got {max_candidates!r}")
     if not isinstance(outline, (bool, np.bool_)):
         raise FusionError(f"outline must be True or False, got {outline!r}")
+    if not isinstance(outline_route, (bool, np.bool_)):
+        raise FusionError(f"outline_route must be True or False, got {outline_route!r}")
     if isinstance(min_outline_sides, bool) or not isinstance(min_outline_sides, (int, np.integer)) or \
             not 0 <= min_outline_sides <= 4:
         raise FusionError(f"min_outline_sides must be an integer 0-4, got {min_outline_sides!r}")
@@ -182,6 +186,28 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
                 passed.append(out)
         if sets and not passed:
             reasons.append(f"candidates: none of the best {min(len(sets), 4)} of {len(sets)} hole sets verified")
+    if not passed and outline_route:
+        poses, why = _outline_poses(small, intr, target, (zmin, zmax))
+        if not poses:
+            reasons.append(f"outline: {why}")
+        else:
+            score = np.array([_quick_rims(gf, intr, T, target.centres()[:, :2], target.radii(),
+                                          cfg["min_contrast"]).min() for T in poses])
+            order = [i for i in np.argsort(-score, kind="stable") if score[i] >= 0.15][:3]
+            if not order:
+                reasons.append(f"outline: {len(poses)} board outline(s), none with a rim at each predicted hole "
+                               f"(best: {score.max():.2f} of the rays)")
+            for i in order:
+                tried += 1
+                try:
+                    out = _verify(gf, intr, target, poses[i], cfg, None)
+                except _Reject as exc:
+                    reasons.append(f"outline: {exc}")
+                    continue
+                if not any(_same_set(out["centres"], p["centres"]) for p in passed):
+                    passed.append(out)
+            if order and not passed:
+                reasons.append(f"outline: none of the best {len(order)} of {len(poses)} board outlines verified")
     if not passed:
         raise FusionError("no set of the target's holes found: " + "; ".join(dict.fromkeys(reasons)))
     best = passed[0]
