@@ -216,3 +216,39 @@ def _outline_poses(small, intr, target, zrange, tol_px=2.0, max_poses=60):
                    f"sides of a board in the searched distances"
     return poses[:max_poses], ""
 
+
+
+def _side_offsets(ol, T, target, f):
+    """Median offset (px) of each measured outline side (``_outline_fields`` output, undistorted normalised
+    points) from where the pose ``T`` puts that side: {side name: px}."""
+    W2, H2, th = target.width / 2, target.height / 2, float(target.thickness)
+    xy, kind, face = ol["outline_xy"], ol["outline_side"], ol["outline_face"]
+    R, t = T[:3, :3], T[:3, 3]
+    out = {}
+    lines = {}
+    for name, a, b, k in (("left", (-W2, -H2), (-W2, H2), 0), ("right", (W2, -H2), (W2, H2), 0),
+                          ("bottom", (-W2, -H2), (W2, -H2), 1), ("top", (-W2, H2), (W2, H2), 1)):
+        for fc in (0, 1):
+            z = -th if fc else 0.0
+            P = np.array([[a[0], a[1], z], [b[0], b[1], z]]) @ R.T + t
+            if np.any(P[:, 2] <= 0):
+                continue
+            p0, p1 = P[0, :2] / P[0, 2], P[1, :2] / P[1, 2]
+            d = (p1 - p0) / np.linalg.norm(p1 - p0)
+            lines[(name, fc)] = (p0, np.array([-d[1], d[0]]), k)
+    for name in ("left", "right", "bottom", "top"):
+        cand = [(key, v) for key, v in lines.items() if key[0] == name]
+        for (nm, fc), (p0, n, k) in cand:
+            m = (kind == k) & (face == fc)
+            if not m.any():
+                continue
+            dist = (xy[m] - p0) @ n
+            # the points of this side: nearer to this side's line than to the opposite one
+            opp = [v for key, v in lines.items() if key[1] == fc and key[0] != nm and v[2] == k]
+            if opp:
+                q0, qn, _ = opp[0]
+                mine = np.abs(dist) < np.abs((xy[m] - q0) @ qn)
+                dist = dist[mine]
+            if len(dist):
+                out[nm] = float(np.median(dist) * f)
+    return out

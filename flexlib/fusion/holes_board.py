@@ -31,8 +31,8 @@ import numpy as np
 
 from ._validate import FusionError, positive
 from .camera import CameraIntrinsics, check_image, project_points
-from .holes_image import ImageHoles, _no_outline, _outline_fields
-from .board_outline import _outline_poses
+from .holes_image import ImageHoles, _board_outline, _no_outline, _outline_fields
+from .board_outline import _outline_poses, _side_offsets
 from .checker_print import _checker_hypotheses, _has_checkerboard, _quick_rims
 from .hole_candidates import _candidate_sets, _same_set
 from .image_target import _grey, camera_target_pose
@@ -43,6 +43,9 @@ __all__ = ["detect_holes_board_first"]
 
 # chi-square 99.9 % quantiles for 1-12 degrees of freedom (scipy.stats.chi2.ppf(0.999, dof))
 _CHI2_999 = (10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12, 27.88, 29.59, 31.26, 32.91)
+
+
+_SIDE_TOL_PX = 1.5        # largest offset of a board side from where the holes' pose puts it (outline route)
 
 
 class _Reject(Exception):
@@ -162,16 +165,17 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
                 reasons.append(f"board first: {exc}")
         if hyps and not passed:
             reasons.append(f"board first: checkerboard found, none of its {len(hyps)} hole sets verified")
-    if not passed and _has_checkerboard(small, grey):
+    checker_seen = not passed and _has_checkerboard(small, grey)
+    if checker_seen and checker_square_m is None:
         # a checkerboard's squares form scaled copies of the hole pattern that pass every test of a rim; only
-        # the board-first route (the print's pose at its known square size) tells them from the holes, so the
-        # candidates route is not taken where a checkerboard is in view
-        if checker_square_m is None:
-            raise FusionError("no set of the target's holes found: a checkerboard is printed on the board, whose "
-                              "squares can mimic the holes; give checker_square_m (the board-first route)")
-        raise FusionError("no set of the target's holes found: " + "; ".join(dict.fromkeys(reasons)) +
-                          "; candidates: not tried, a checkerboard is in view (its squares can mimic the holes)")
-    if not passed:
+        # its pose at the known square size (or the board's outline at the board's size) tells them apart
+        raise FusionError("no set of the target's holes found: a checkerboard is printed on the board, whose "
+                          "squares can mimic the holes; give checker_square_m (the board-first route)")
+    if checker_seen:
+        # the candidates route is not taken where a checkerboard is in view: its circles are free in size, so the
+        # squares' scaled copies of the pattern could pass; the outline route's holes have the board's scale
+        reasons.append("candidates: not tried, a checkerboard is in view (its squares can mimic the holes)")
+    elif not passed:
         sets, why = _candidate_sets(small, gf, intr, target, cfg, max_candidates)
         if not sets:
             reasons.append(f"candidates: {why}")
@@ -187,27 +191,7 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         if sets and not passed:
             reasons.append(f"candidates: none of the best {min(len(sets), 4)} of {len(sets)} hole sets verified")
     if not passed and outline_route:
-        poses, why = _outline_poses(small, intr, target, (zmin, zmax))
-        if not poses:
-            reasons.append(f"outline: {why}")
-        else:
-            score = np.array([_quick_rims(gf, intr, T, target.centres()[:, :2], target.radii(),
-                                          cfg["min_contrast"]).min() for T in poses])
-            order = [i for i in np.argsort(-score, kind="stable") if score[i] >= 0.15][:3]
-            if not order:
-                reasons.append(f"outline: {len(poses)} board outline(s), none with a rim at each predicted hole "
-                               f"(best: {score.max():.2f} of the rays)")
-            for i in order:
-                tried += 1
-                try:
-                    out = _verify(gf, intr, target, poses[i], cfg, None)
-                except _Reject as exc:
-                    reasons.append(f"outline: {exc}")
-                    continue
-                if not any(_same_set(out["centres"], p["centres"]) for p in passed):
-                    passed.append(out)
-            if order and not passed:
-                reasons.append(f"outline: none of the best {len(order)} of {len(poses)} board outlines verified")
+        tried += _outline_route(small, gf, intr, target, cfg, passed, reasons)
     if not passed:
         raise FusionError("no set of the target's holes found: " + "; ".join(dict.fromkeys(reasons)))
     best = passed[0]
@@ -219,6 +203,53 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
     ol = (pre or _outline_fields(gfg, intr, target, best["T_cam_target"], outline_min_contrast)) if outline \
         else _no_outline("outline not requested")
     return ImageHoles(**{**best, "n_candidates": tried, **ol})
+
+
+def _outline_route(small, gf, intr, target, cfg, passed, reasons):
+    """Board poses from its outline (:func:`.board_outline._outline_poses`), ranked by a quick ray test at the
+    holes they predict, the best 3 verified; appends to ``passed`` / ``reasons``, returns the sets tried."""
+    poses, why = _outline_poses(small, intr, target, cfg["zrange"])
+    if not poses:
+        reasons.append(f"outline: {why}")
+        return 0
+    score = np.array([_quick_rims(gf, intr, T, target.centres()[:, :2], target.radii(), cfg["min_contrast"]).min()
+                      for T in poses])
+    # a ranking only (the verification decides): a pose from three sides may put a rim a few px off
+    order = [i for i in np.argsort(-score, kind="stable") if score[i] >= 0.15][:3]
+    if not order:
+        reasons.append(f"outline: {len(poses)} board outline(s), none with a rim at each predicted hole "
+                       f"(best: {score.max():.2f} of the rays)")
+    # the route rests on three sides of the board in view: at the verified pose they must be found again
+    ocfg = {**cfg, "min_sides": max(cfg["min_sides"], 3)}
+    f = 0.5 * (intr.fx + intr.fy)
+    n_passed = len(passed)
+    for i in order:
+        try:
+            out = _verify(gf, intr, target, poses[i], ocfg, None)
+        except _Reject as exc:
+            reasons.append(f"outline: {exc}")
+            continue
+        # the holes' pose must put the board's sides where they are: 1.5 px is about 3 sigma of a side predicted
+        # from four centres of 0.2 px noise twice as far out (a rim drawn onto another edge tilts the pose so
+        # that the four centres still fit one, not the outline; a side may lock onto print next to it)
+        # (searched within 6 px of the prediction, not the outline measurement's 3 % of a side: print next to a side
+        # must not stand in for it)
+        try:
+            near = _board_outline(gf, intr, target, out["T_cam_target"], min_contrast=cfg["outline_min_contrast"],
+                                  window_frac=0.0, min_window_px=6.0)
+        except (ValueError, ArithmeticError, LookupError, np.linalg.LinAlgError) as exc:
+            near = _no_outline(f"outline detection failed: {exc}")
+        off = _side_offsets(near, out["T_cam_target"], target, f)
+        n_ok = sum(abs(v) <= _SIDE_TOL_PX for v in off.values())
+        if n_ok < 3:
+            reasons.append(f"outline: {n_ok} of the board's sides within {_SIDE_TOL_PX:g} px of where the holes' "
+                           f"pose puts them, need 3 (offsets {', '.join(f'{k} {v:+.1f}' for k, v in off.items())} px)")
+            continue
+        if not any(_same_set(out["centres"], p["centres"]) for p in passed):
+            passed.append(out)
+    if order and len(passed) == n_passed:
+        reasons.append(f"outline: none of the best {len(order)} of {len(poses)} board outlines verified")
+    return len(order)
 
 
 # ----------------------------------------------------------------------------------------------------------

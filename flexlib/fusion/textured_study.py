@@ -28,7 +28,8 @@ _NEW = (("checkerboard is printed", "checkerboard printed, square size not given
         ("lattice", "checkerboard lattice not fitted"), ("no checkerboard", "no checkerboard found"),
         ("rim edges on", "too few rays with a rim edge"), ("octants", "rim edges round too little of it"),
         ("not a circle", "rim not a circle"), ("scatter", "rim edges scatter"), ("radius", "rim radius off"),
-        ("chi2", "PnP residual too large"), ("outline", "board outline missing"),
+        ("chi2", "PnP residual too large"), ("sides within", "board outline disagrees with the holes"),
+        ("outline", "board outline missing"),
         ("but no 4", "no set in the target's pattern"), ("ambiguous", "ambiguous"),
         ("candidate", "too few circle candidates"))
 
