@@ -120,6 +120,67 @@ def test_a_wrong_square_size_does_not_give_a_wrong_set(checker_scene):
     assert np.linalg.norm(h.centres - truth["centres_px"], axis=1).max() < TOL_PX   # found by the candidates
 
 
+@pytest.fixture(scope="module")
+def outline_scene():
+    p = _scene("study", 9)                           # text across the rims before buildings: candidates fail
+    assert p["print"]["kind"] == "text"
+    return p, *pt.render(p)
+
+
+def test_outline_route_finds_the_holes_where_the_candidates_fail(outline_scene):
+    p, img, truth = outline_scene
+    with pytest.raises(fu.FusionError, match="candidates"):
+        fu.detect_holes_board_first(img, INTR, TARGET, outline_route=False)
+    h = fu.detect_holes_board_first(img, INTR, TARGET)
+    err = np.linalg.norm(h.centres - truth["centres_px"], axis=1)
+    assert err.max() < TOL_PX, err
+    assert len(h.outline_sides) >= 3
+
+
+def test_outline_route_refuses_an_occluded_hole(outline_scene):
+    p = copy.deepcopy(outline_scene[0])
+    p["occluder"] = {"hole": 1, "radius_px": 80.0, "rgb": [0.35, 0.3, 0.25]}
+    img, _ = pt.render(p)
+    with pytest.raises(fu.FusionError, match="outline"):
+        fu.detect_holes_board_first(img, INTR, TARGET)
+
+
+def test_a_rim_on_another_edge_is_refused_by_the_outline():
+    # held-out h064: the checkerboard's pose fails; from the outline, one rim fitted to the background's edges
+    # (a set 14 px off whose four centres still fit one pose) -- the board's sides are not where it puts them
+    p = _scene("heldout", 64)
+    img, truth = pt.render(p)
+    try:
+        h = fu.detect_holes_board_first(img, INTR, TARGET, checker_square_m=p["print"]["square_m"])
+    except fu.FusionError as exc:
+        assert "of the board's sides within" in str(exc)
+        return
+    assert np.linalg.norm(h.centres - truth["centres_px"], axis=1).max() < TOL_PX
+
+
+def test_u_shape_pose_recovers_a_board_from_three_sides():
+    from flexlib.fusion.board_outline import _u_pose
+
+    T = pt.board_pose(_scene("study", 9)["pose"])
+    W2 = TARGET.width / 2
+    c = np.array([[-W2, -W2, 0], [W2, -W2, 0], [W2, W2, 0], [-W2, W2, 0]]) @ T[:3, :3].T + T[:3, 3]
+    x = c[:, :2] / c[:, 2:]
+    hom = lambda a, b: np.cross([*a, 1.0], [*b, 1.0])
+    # base 0-1, legs 0-3 and 1-2
+    T2 = _u_pose(x[0], x[1], hom(x[0], x[3]), hom(x[1], x[2]), x[3] - x[0], TARGET.width, TARGET.height)
+    uv = fu.project_points(TARGET.centres() @ T2[:3, :3].T + T2[:3, 3], INTR)
+    uv0 = fu.project_points(TARGET.centres() @ T[:3, :3].T + T[:3, 3], INTR)
+    d = np.linalg.norm(uv[:, None] - uv0[None], axis=2).min(axis=1)        # the pattern is 90-degree symmetric
+    assert d.max() < 1e-6, d
+
+
+def test_refusal_reason_knows_the_outline_check():
+    from flexlib.fusion.textured_study import refusal_reason
+
+    assert refusal_reason("no set of the target's holes found: outline: 1 of the board's sides within 1.5 px of "
+                          "where the holes' pose puts them, need 3") == "board outline disagrees with the holes"
+
+
 @pytest.mark.parametrize("kwargs,match", [
     (dict(checker_square_m=-0.1), "checker_square_m"),
     (dict(checker_square_m="a"), "checker_square_m"),
@@ -130,6 +191,7 @@ def test_a_wrong_square_size_does_not_give_a_wrong_set(checker_scene):
     (dict(min_outline_sides=5), "min_outline_sides"),
     (dict(centre_sigma_px=0.0), "centre_sigma_px"),
     (dict(outline="yes"), "outline"),
+    (dict(outline_route="yes"), "outline_route"),
 ])
 def test_bad_arguments_are_refused(kwargs, match):
     img = np.full((1200, 1920, 3), 128, np.uint8)

@@ -14,7 +14,15 @@ wrong set of four (issue 20). This detector finds the board first and only then 
   ``cv2.HoughCircles`` gives (up to ``max_candidates``, not a handful) plus closed-contour ellipses, each kept
   only if a quick ray test finds a rim round most of it; sets of n are ranked by how well an affine image of the
   target's pattern fits them, and the best few are verified;
-* **verification**, the same for both routes: every rim is fitted ray by ray in the board plane under the current
+* **outline** (:mod:`.board_outline`; where neither route above gives a verified set -- a text print whose rims
+  text crosses, circles of the pattern's shape elsewhere -- and also where a checkerboard is in view but its pose
+  fails) -- straight lines (LSD) of the board's sides, three of them (a U-shape) give the board's pose at its known
+  size in closed form; the holes it predicts are ranked by the quick ray test and the best 3 verified. The holes'
+  radius is tied to the board's size here, so checkerboard squares cannot stand in for them as they can for free
+  circle candidates; a set must also put at least 3 of the board's sides (searched within 6 px) within 1.5 px of
+  where its holes' pose puts them -- about 3 sigma of a side predicted from four centres of 0.2 px noise twice as
+  far out: a rim fitted to another edge can tilt the pose so that the four centres still fit, the outline not;
+* **verification**, the same for every route: every rim is fitted ray by ray in the board plane under the current
   pose (:func:`.rim_fit.fit_rim`: per-ray contrast test, RANSAC then a Huber circle fit), the projected circle
   centres give a new PnP pose, twice. A set is returned only if each rim has edges on enough rays round enough of
   its circumference, its RMS and its radius agree with the target and the stated noise, the PnP residual of the
@@ -98,6 +106,11 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         Also measure the board's outer outline (as :func:`detect_holes_image`); never fails the detection.
     outline_min_contrast : float
         Smallest step of an outline profile (grey levels).
+    outline_route : bool
+        Where the other routes give no verified set and no checkerboard pose is found, also try board poses from
+        the board's outline (:mod:`.board_outline`: three straight sides at the board's known size); such a set
+        must pass the same verification with at least 3 outline sides (whatever ``min_outline_sides``) and put at
+        least 3 sides within 1.5 px of where its holes' pose puts them.
 
     Returns
     -------
