@@ -14,7 +14,15 @@ wrong set of four (issue 20). This detector finds the board first and only then 
   ``cv2.HoughCircles`` gives (up to ``max_candidates``, not a handful) plus closed-contour ellipses, each kept
   only if a quick ray test finds a rim round most of it; sets of n are ranked by how well an affine image of the
   target's pattern fits them, and the best few are verified;
-* **verification**, the same for both routes: every rim is fitted ray by ray in the board plane under the current
+* **outline** (:mod:`.board_outline`; where neither route above gives a verified set -- a text print whose rims
+  text crosses, circles of the pattern's shape elsewhere -- and also where a checkerboard is in view but its pose
+  fails) -- straight lines (LSD) of the board's sides, three of them (a U-shape) give the board's pose at its known
+  size in closed form; the holes it predicts are ranked by the quick ray test and the best 3 verified. The holes'
+  radius is tied to the board's size here, so checkerboard squares cannot stand in for them as they can for free
+  circle candidates; a set must also put at least 3 of the board's sides (searched within 6 px) within 1.5 px of
+  where its holes' pose puts them -- about 3 sigma of a side predicted from four centres of 0.2 px noise twice as
+  far out: a rim fitted to another edge can tilt the pose so that the four centres still fit, the outline not;
+* **verification**, the same for every route: every rim is fitted ray by ray in the board plane under the current
   pose (:func:`.rim_fit.fit_rim`: per-ray contrast test, RANSAC then a Huber circle fit), the projected circle
   centres give a new PnP pose, twice. A set is returned only if each rim has edges on enough rays round enough of
   its circumference, its RMS and its radius agree with the target and the stated noise, the PnP residual of the
@@ -31,8 +39,9 @@ import numpy as np
 
 from ._validate import FusionError, positive
 from .camera import CameraIntrinsics, check_image, project_points
-from .holes_image import ImageHoles, _no_outline, _outline_fields
-from .checker_print import _checker_hypotheses, _has_checkerboard
+from .holes_image import ImageHoles, _board_outline, _no_outline, _outline_fields
+from .board_outline import _outline_poses, _side_offsets
+from .checker_print import _checker_hypotheses, _has_checkerboard, _quick_rims
 from .hole_candidates import _candidate_sets, _same_set
 from .image_target import _grey, camera_target_pose
 from .rim_fit import fit_rim
@@ -44,6 +53,9 @@ __all__ = ["detect_holes_board_first"]
 _CHI2_999 = (10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12, 27.88, 29.59, 31.26, 32.91)
 
 
+_SIDE_TOL_PX = 1.5        # largest offset of a board side from where the holes' pose puts it (outline route)
+
+
 class _Reject(Exception):
     """A hole set that failed verification (internal)."""
 
@@ -53,7 +65,8 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
                              min_contrast: float = 10.0, centre_sigma_px: float = 0.2,
                              min_ray_fraction: float = 0.25, min_coverage: int = 5, radius_tol: float = 0.04,
                              max_edge_rms_px: float = 1.0, max_candidates: int = 120, min_outline_sides: int = 2,
-                             outline: bool = True, outline_min_contrast: float = 12.0) -> ImageHoles:
+                             outline: bool = True, outline_min_contrast: float = 12.0,
+                             outline_route: bool = True) -> ImageHoles:
     """Find the target's holes on a printed board before a textured scene: board first, rims ray by ray.
 
     Beyond the thesis (Sec. F.2.1 takes circle-Hough centres on a plain board); see the module docstring.
@@ -93,6 +106,11 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         Also measure the board's outer outline (as :func:`detect_holes_image`); never fails the detection.
     outline_min_contrast : float
         Smallest step of an outline profile (grey levels).
+    outline_route : bool
+        Where the other routes give no verified set and no checkerboard pose is found, also try board poses from
+        the board's outline (:mod:`.board_outline`: three straight sides at the board's known size); such a set
+        must pass the same verification with at least 3 outline sides (whatever ``min_outline_sides``) and put at
+        least 3 sides within 1.5 px of where its holes' pose puts them.
 
     Returns
     -------
@@ -126,6 +144,8 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         raise FusionError(f"max_candidates must be an integer >= 4, got {max_candidates!r}")
     if not isinstance(outline, (bool, np.bool_)):
         raise FusionError(f"outline must be True or False, got {outline!r}")
+    if not isinstance(outline_route, (bool, np.bool_)):
+        raise FusionError(f"outline_route must be True or False, got {outline_route!r}")
     if isinstance(min_outline_sides, bool) or not isinstance(min_outline_sides, (int, np.integer)) or \
             not 0 <= min_outline_sides <= 4:
         raise FusionError(f"min_outline_sides must be an integer 0-4, got {min_outline_sides!r}")
@@ -158,16 +178,17 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
                 reasons.append(f"board first: {exc}")
         if hyps and not passed:
             reasons.append(f"board first: checkerboard found, none of its {len(hyps)} hole sets verified")
-    if not passed and _has_checkerboard(small, grey):
+    checker_seen = not passed and _has_checkerboard(small, grey)
+    if checker_seen and checker_square_m is None:
         # a checkerboard's squares form scaled copies of the hole pattern that pass every test of a rim; only
-        # the board-first route (the print's pose at its known square size) tells them from the holes, so the
-        # candidates route is not taken where a checkerboard is in view
-        if checker_square_m is None:
-            raise FusionError("no set of the target's holes found: a checkerboard is printed on the board, whose "
-                              "squares can mimic the holes; give checker_square_m (the board-first route)")
-        raise FusionError("no set of the target's holes found: " + "; ".join(dict.fromkeys(reasons)) +
-                          "; candidates: not tried, a checkerboard is in view (its squares can mimic the holes)")
-    if not passed:
+        # its pose at the known square size (or the board's outline at the board's size) tells them apart
+        raise FusionError("no set of the target's holes found: a checkerboard is printed on the board, whose "
+                          "squares can mimic the holes; give checker_square_m (the board-first route)")
+    if checker_seen:
+        # the candidates route is not taken where a checkerboard is in view: its circles are free in size, so the
+        # squares' scaled copies of the pattern could pass; the outline route's holes have the board's scale
+        reasons.append("candidates: not tried, a checkerboard is in view (its squares can mimic the holes)")
+    elif not passed:
         sets, why = _candidate_sets(small, gf, intr, target, cfg, max_candidates)
         if not sets:
             reasons.append(f"candidates: {why}")
@@ -182,6 +203,8 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
                 passed.append(out)
         if sets and not passed:
             reasons.append(f"candidates: none of the best {min(len(sets), 4)} of {len(sets)} hole sets verified")
+    if not passed and outline_route:
+        tried += _outline_route(small, gf, intr, target, cfg, passed, reasons)
     if not passed:
         raise FusionError("no set of the target's holes found: " + "; ".join(dict.fromkeys(reasons)))
     best = passed[0]
@@ -193,6 +216,53 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
     ol = (pre or _outline_fields(gfg, intr, target, best["T_cam_target"], outline_min_contrast)) if outline \
         else _no_outline("outline not requested")
     return ImageHoles(**{**best, "n_candidates": tried, **ol})
+
+
+def _outline_route(small, gf, intr, target, cfg, passed, reasons):
+    """Board poses from its outline (:func:`.board_outline._outline_poses`), ranked by a quick ray test at the
+    holes they predict, the best 3 verified; appends to ``passed`` / ``reasons``, returns the sets tried."""
+    poses, why = _outline_poses(small, intr, target, cfg["zrange"])
+    if not poses:
+        reasons.append(f"outline: {why}")
+        return 0
+    score = np.array([_quick_rims(gf, intr, T, target.centres()[:, :2], target.radii(), cfg["min_contrast"]).min()
+                      for T in poses])
+    # a ranking only (the verification decides): a pose from three sides may put a rim a few px off
+    order = [i for i in np.argsort(-score, kind="stable") if score[i] >= 0.15][:3]
+    if not order:
+        reasons.append(f"outline: {len(poses)} board outline(s), none with a rim at each predicted hole "
+                       f"(best: {score.max():.2f} of the rays)")
+    # the route rests on three sides of the board in view: at the verified pose they must be found again
+    ocfg = {**cfg, "min_sides": max(cfg["min_sides"], 3)}
+    f = 0.5 * (intr.fx + intr.fy)
+    n_passed = len(passed)
+    for i in order:
+        try:
+            out = _verify(gf, intr, target, poses[i], ocfg, None)
+        except _Reject as exc:
+            reasons.append(f"outline: {exc}")
+            continue
+        # the holes' pose must put the board's sides where they are: 1.5 px is about 3 sigma of a side predicted
+        # from four centres of 0.2 px noise twice as far out (a rim drawn onto another edge tilts the pose so
+        # that the four centres still fit one, not the outline; a side may lock onto print next to it)
+        # (searched within 6 px of the prediction, not the outline measurement's 3 % of a side: print next to a side
+        # must not stand in for it)
+        try:
+            near = _board_outline(gf, intr, target, out["T_cam_target"], min_contrast=cfg["outline_min_contrast"],
+                                  window_frac=0.0, min_window_px=6.0)
+        except (ValueError, ArithmeticError, LookupError, np.linalg.LinAlgError) as exc:
+            near = _no_outline(f"outline detection failed: {exc}")
+        off = _side_offsets(near, out["T_cam_target"], target, f)
+        n_ok = sum(abs(v) <= _SIDE_TOL_PX for v in off.values())
+        if n_ok < 3:
+            reasons.append(f"outline: {n_ok} of the board's sides within {_SIDE_TOL_PX:g} px of where the holes' "
+                           f"pose puts them, need 3 (offsets {', '.join(f'{k} {v:+.1f}' for k, v in off.items())} px)")
+            continue
+        if not any(_same_set(out["centres"], p["centres"]) for p in passed):
+            passed.append(out)
+    if order and len(passed) == n_passed:
+        reasons.append(f"outline: none of the best {len(order)} of {len(poses)} board outlines verified")
+    return len(order)
 
 
 # ----------------------------------------------------------------------------------------------------------
