@@ -37,7 +37,7 @@ come from stated rules, the same for every task (never tuned per task):
     state estimated by the scheduled Kalman filter's gains (its deviation from the slow manifold along the
     reference: the static deflection plus, to first order, that of the reference's inertial and centrifugal loads,
     :func:`_slow_manifold_reference`), the filter predicting with the design model's own RK4 step over the sample
-    instead of the point's affine model (Beyond the thesis). Until 23 Dec 2026 the fast part regulated the
+    instead of the point's affine model (Beyond the thesis). Until 22 Dec 2026 the fast part regulated the
     deviation from the *static* deflection and the filter predicted with the point's static-equilibrium model: the
     2 kg circle (2 m/s) left the bounded region. Measured on it (Python replica of the law, same sensors): with the
     true state instead of the estimate bounded (tracking RMS 0.275 m); with a two-modes-per-link truth unbounded as
