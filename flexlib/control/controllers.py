@@ -72,7 +72,7 @@ from flexlib import lab
 from flexlib.control.cascade import (CascadeController, DeflectionCompensator, InclinationCompensator, design_cascade,
                                      joint_inertia_range)
 from flexlib.control.linear import (SCHEDULE_S, bryson_weights, estimator_schedule, inclination_matrix, linearise,
-                                   measurement_matrix, measurement_rows, schedule_times, zoh)
+                                   measurement_matrix, measurement_rows, schedule_times, slow_manifold_deflection, zoh)
 from flexlib.control.loop import CompiledController
 from flexlib.models.modes import ModeTable
 
@@ -467,16 +467,9 @@ def _slow_manifold_reference(design: Design, tj, pts, every: int = 5) -> np.ndar
     every ``every`` samples with the compiled ``mcg`` kernel and interpolated.
     """
     m, ref = design.model, design.ref
-    n, N, K = design.n, m.N, ref.t.size
+    n, N = design.n, m.N
     X = _quasi_static_reference(design, tj, pts)
-    idx = np.unique(np.r_[np.arange(0, K, every), K - 1])
-    Mw, cw, gw = np.empty((N, N)), np.empty(N), np.empty(N)
-    kf = np.asarray(m.k_diag, float)[n:]
-    qf_i = np.empty((idx.size, N - n))
-    for r, k in enumerate(idx):
-        m.kernels.mcg(X[k, :N], np.r_[ref.qd[k], np.zeros(N - n)], m.params, Mw, cw, gw)
-        qf_i[r] = X[k, n:N] - (Mw[n:, :n] @ ref.qdd[k] + cw[n:]) / kf
-    X[:, n:N] = np.stack([np.interp(np.arange(K), idx, qf_i[:, i]) for i in range(N - n)], axis=1)
+    X[:, n:N] = slow_manifold_deflection(m, X[:, :n], X[:, n:N], ref.qd, ref.qdd, every)
     X[:, N + n:] = np.gradient(X[:, n:N], design.Ts, axis=0)
     return X
 

@@ -14,7 +14,7 @@ import numpy as np
 from flexlib import lab
 
 __all__ = ["inclination_matrix", "imu_rate_matrix", "linearise", "measurement_matrix", "measurement_rows", "kalman_noise", "bryson_weights", "zoh", "dare",
-           "schedule_times", "estimator_schedule", "KALMAN_TORQUE_FRACTION", "KALMAN_SIGMAS", "KALMAN_STATE_FLOOR",
+           "schedule_times", "estimator_schedule", "slow_manifold_deflection", "KALMAN_TORQUE_FRACTION", "KALMAN_SIGMAS", "KALMAN_STATE_FLOOR",
            "BRYSON_SCALES", "SCHEDULE_S"]
 
 
@@ -382,3 +382,40 @@ def estimator_schedule(design, q_points, disturbance_sigma: float = 0.0) -> list
         pts.append({"A1": A1, "B1": B1, "M": M, "x": np.r_[lz["q_eq"], np.zeros(m.N)], "u": lz["tau_eq"],
                     "qf": lz["qf_eq"], "lz": lz})
     return pts
+
+
+def slow_manifold_deflection(model, q_r, q_f, qd_r, qdd_r, every: int = 5) -> np.ndarray:
+    """Elastic coordinates on the slow manifold along a joint reference, to first order in the loads.
+
+    ``q̄_f = q_f - K_ff⁻¹ (M_fr(q) q̈_r + c_f(q, q̇_r))`` with ``q = [q_r, q_f]``: the given (static) deflection q_f
+    plus that of the reference's inertial and centrifugal loads (the flexible rows of Eq. (C.60) with the elastic
+    rates and accelerations neglected). Evaluated every ``every`` samples (and at the last) with the compiled
+    ``mcg`` kernel and interpolated linearly in the sample index. The elastic reference of the MPC and of the
+    composite's fast part. Beyond the thesis.
+
+    Parameters
+    ----------
+    model : AssumedModesModel
+        Design model.
+    q_r, qd_r, qdd_r : ndarray (K, n)
+        Joint reference: angles (rad), rates (rad/s), accelerations (rad/s²).
+    q_f : ndarray (K, N - n)
+        Static deflection along it, m.
+    every : int
+        Evaluation spacing, samples (>= 1).
+
+    Returns
+    -------
+    ndarray (K, N - n)
+        m.
+    """
+    n, N, K = model.n_links, model.N, len(q_r)
+    idx = np.unique(np.r_[np.arange(0, K, every), K - 1])
+    kern, prm = model.kernels, model.params
+    Mw, cw, gw = np.empty((N, N)), np.empty(N), np.empty(N)
+    kf = np.asarray(model.k_diag, float)[n:]
+    qf_i = np.empty((idx.size, N - n))
+    for r, k in enumerate(idx):
+        kern.mcg(np.r_[q_r[k], q_f[k]], np.r_[qd_r[k], np.zeros(N - n)], prm, Mw, cw, gw)
+        qf_i[r] = q_f[k] - (Mw[n:, :n] @ qdd_r[k] + cw[n:]) / kf
+    return np.stack([np.interp(np.arange(K), idx, qf_i[:, i]) for i in range(N - n)], axis=1)

@@ -53,7 +53,7 @@ import scipy.sparse as sp
 
 from flexlib.checks import count, positive
 from flexlib.control.linear import (bryson_weights, dare, estimator_schedule, inclination_matrix, measurement_matrix,
-                                    schedule_times)
+                                    schedule_times, slow_manifold_deflection)
 
 __all__ = ["MPCSettings", "MPC", "condensed_qp", "compensated_joints"]
 
@@ -279,15 +279,10 @@ class MPC:
         self.q_offset = dq                                              # compensation along the reference, rad
         qs = ref.q + dq
         qf_s = np.stack([np.interp(ref.t, tj, qf_pts[:, i]) for i in range(N - n)], axis=1)
+        qf = slow_manifold_deflection(m, qs, qf_s, ref.qd, ref.qdd, every)
         idx = np.unique(np.r_[np.arange(0, K, every), K - 1])
         kern, prm = m.kernels, m.params
         Mw, cw, gw = np.empty((N, N)), np.empty(N), np.empty(N)
-        kf = np.asarray(m.k_diag, float)[n:]
-        qf_i = np.empty((idx.size, N - n))
-        for r, k in enumerate(idx):
-            kern.mcg(np.r_[qs[k], qf_s[k]], np.r_[ref.qd[k], np.zeros(N - n)], prm, Mw, cw, gw)
-            qf_i[r] = qf_s[k] - (Mw[n:, :n] @ ref.qdd[k] + cw[n:]) / kf
-        qf = np.stack([np.interp(np.arange(K), idx, qf_i[:, i]) for i in range(N - n)], axis=1)
         qfd = np.gradient(qf, Ts, axis=0)
         qfdd = np.gradient(qfd, Ts, axis=0)
         Ja = np.asarray(m.armature, float)
