@@ -134,24 +134,27 @@ def condensed_qp(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, P: 
     """
     nx, n = B.shape
     Hn = horizon
+    # blocks: Φ_i = A^{i+1}, Γ_il = A^{i-l} B (l <= i), each product formed once; Q̄ and R̄ applied block by block
     Phi = np.empty((Hn * nx, nx))
-    G = np.zeros((Hn * nx, Hn * nx))
-    Ak = np.eye(nx)
-    powers = []
+    AkB = np.empty((Hn, nx, n))
+    Ak, AB = A, B
     for i in range(Hn):
-        powers.append(Ak)
-        Ak = A @ Ak
         Phi[i * nx:(i + 1) * nx] = Ak
+        AkB[i] = AB
+        Ak, AB = A @ Ak, A @ AB
+    Gamma = np.zeros((Hn * nx, Hn * n))
     for i in range(Hn):                      # δx_{i+1} = A^{i+1} δx_0 + Σ_{l≤i} A^{i-l} B δu_l
         for l in range(i + 1):
-            G[i * nx:(i + 1) * nx, l * nx:(l + 1) * nx] = powers[i - l]
-    Gamma = G @ sla.block_diag(*([B] * Hn))
-    Qbar = sla.block_diag(*([Q] * (Hn - 1) + [P]))
+            Gamma[i * nx:(i + 1) * nx, l * n:(l + 1) * n] = AkB[i - l]
+    s = np.tile(np.asarray(scale, float), Hn)
+    GtQ = np.empty((Hn * n, Hn * nx))        # Γᵀ Q̄
+    for i in range(Hn):
+        GtQ[:, i * nx:(i + 1) * nx] = Gamma[i * nx:(i + 1) * nx].T @ (Q if i < Hn - 1 else P)
     Rbar = sla.block_diag(*([R] * Hn))
-    S = np.diag(np.tile(np.asarray(scale, float), Hn))
-    W = S @ Gamma.T @ Qbar
-    Hm = S @ (Gamma.T @ Qbar @ Gamma + Rbar) @ S
-    return {"H": 0.5 * (Hm + Hm.T), "W": W, "WPhi": W @ Phi, "WG": W @ Gamma, "SR": S @ Rbar}
+    W = s[:, None] * GtQ                     # S Γᵀ Q̄
+    Hm = s[:, None] * (GtQ @ Gamma + Rbar) * s[None, :]
+    SR = s[:, None] * Rbar
+    return {"H": 0.5 * (Hm + Hm.T), "W": W, "WPhi": W @ Phi, "WG": W @ Gamma, "SR": SR}
 
 
 def compensated_joints(model, q_r, *, iterations: int = 3) -> np.ndarray:
@@ -389,8 +392,8 @@ class MPC:
         u = self.lim * np.clip(z[:self.n], -1.0, 1.0)
         x, dist = xh[:nx], xh[nx:]
         if self.settings.nonlinear_prediction:    # the design model's own RK4 step over the sample
-            self.xh = np.r_[self.d.model.step(x, u + dist, self._h, n_steps=self._sub), dist]
+            self.xh = np.concatenate((self.d.model.step(x, u + dist, self._h, n_steps=self._sub), dist))
         else:                                     # the point's affine model (x_j, u_j its equilibrium)
-            self.xh = np.r_[p["x"] + p["A1"] @ (x - p["x"]) + p["B1"] @ (u + dist - p["u"]), dist]
+            self.xh = np.concatenate((p["x"] + p["A1"] @ (x - p["x"]) + p["B1"] @ (u + dist - p["u"]), dist))
         self.solve_times_s.append(time.perf_counter() - t0)
         return u
