@@ -2,7 +2,8 @@
 and the ModeTable lookup (issue 17: the compiled scalar ``at`` against a plain-numpy bilinear baseline and
 scipy's RegularGridInterpolator, plus the 10 deg grid's accuracy against the direct clamped-mass solution).
 Ratios in one run; nothing asserts a time.
-``python benchmarks/bench_benchmark.py --no-grid`` skips the Dask part.
+``python benchmarks/bench_benchmark.py --no-grid`` skips the Dask part (the 16-case grid on 1 and 2 workers and the
+full nominal grid on 2).
 """
 from __future__ import annotations
 
@@ -123,12 +124,27 @@ def grid_throughput() -> None:
               f"compiles = {n / wall:.2f} cases/s; median case {np.median(df['wall_s']):.2f} s")
 
 
+def full_grid() -> None:
+    """The whole nominal grid of ``make benchmark`` (``FULL_GRID``) on a 2-worker LocalCluster, fresh sweep cache.
+
+    Target (issue 17): <= 60 s. Also the wall time per controller summed over its cases (where the time goes)."""
+    B = fl.benchmark
+    t0 = time.perf_counter()
+    df = B.run_grid(**B.report.FULL_GRID, n_workers=2, cache_dir=tempfile.mkdtemp(), name="bench_full", progress=False)
+    wall = time.perf_counter() - t0
+    per = df.groupby("controller")["wall_s"].sum().sort_values(ascending=False)
+    print(f"full nominal grid, {len(df)} cases, LocalCluster 2 workers, fresh cache: {wall:.1f} s wall incl. start-up "
+          f"= {len(df) / wall:.2f} cases/s (target <= 60 s); case time summed per controller (s): "
+          + ", ".join(f"{k} {v:.1f}" for k, v in per.items()))
+
+
 def main() -> None:
     """Run the benchmark timings (printed)."""
     closed_loop_speed()
     lookup_speed()
     if "--no-grid" not in sys.argv:
         grid_throughput()
+        full_grid()
 
 
 if __name__ == "__main__":

@@ -123,8 +123,22 @@ def _rigid_mc_w(cs, sn, thd, L, m_rod, rot, m_tip, M, c, Jp, ap, base_a, Jb):
 
 @_njit(inline="always")
 def _inv_spd(A, out, tmp):
-    """out = A⁻¹ for a small SPD matrix by Gauss-Jordan without pivoting (tmp: n x n work)."""
+    """out = A⁻¹ for a small SPD matrix: cofactors for 3 x 3 (its upper triangle read), else Gauss-Jordan without
+    pivoting (tmp: n x n work)."""
     n = A.shape[0]
+    if n == 3:
+        a, b, c, d, e, f = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
+        c00 = d * f - e * e
+        c01 = c * e - b * f
+        c02 = b * e - c * d
+        r = 1.0 / (a * c00 + b * c01 + c * c02)
+        out[0, 0] = c00 * r
+        out[0, 1] = out[1, 0] = c01 * r
+        out[0, 2] = out[2, 0] = c02 * r
+        out[1, 1] = (a * f - c * c) * r
+        out[1, 2] = out[2, 1] = (b * c - a * e) * r
+        out[2, 2] = (a * d - b * b) * r
+        return
     for i in range(n):
         for j in range(n):
             tmp[i, j] = A[i, j]
