@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 
+import cv2
 import numpy as np
 import pytest
 
@@ -95,7 +96,7 @@ def test_an_occluded_hole_is_refused_not_guessed(checker_scene):
 
 
 def test_no_board_is_refused():
-    p = _scene("heldout", 1)
+    p = _scene("study", 1)
     p["board"] = False
     img, truth = pt.render(p)
     assert truth["centres_px"] is None
@@ -105,10 +106,15 @@ def test_no_board_is_refused():
 
 
 def test_a_checkerboard_without_its_square_size_is_refused(checker_scene):
-    # its squares form scaled copies of the hole pattern: only the board-first route may answer
+    # its squares form scaled copies of the hole pattern: the candidates route is not taken, only the outline
+    # route (holes at the board's scale) may answer, and then with the right set
     p, img, truth = checker_scene
-    with pytest.raises(fu.FusionError, match="checkerboard is printed"):
-        fu.detect_holes_board_first(img, INTR, TARGET)
+    try:
+        h = fu.detect_holes_board_first(img, INTR, TARGET)
+    except fu.FusionError as exc:
+        assert "checkerboard is printed" in str(exc) and "candidates" not in str(exc)
+        return
+    assert np.linalg.norm(h.centres - truth["centres_px"], axis=1).max() < TOL_PX
 
 
 def test_a_wrong_square_size_does_not_give_a_wrong_set(checker_scene):
@@ -145,17 +151,45 @@ def test_outline_route_refuses_an_occluded_hole(outline_scene):
         fu.detect_holes_board_first(img, INTR, TARGET)
 
 
-def test_a_rim_on_another_edge_is_refused_by_the_outline():
-    # held-out h064: the checkerboard's pose fails; from the outline, one rim fitted to the background's edges
-    # (a set 14 px off whose four centres still fit one pose) -- the board's sides are not where it puts them
-    p = _scene("heldout", 64)
+def test_a_pose_off_the_board_outline_is_refused(outline_scene):
+    # a rim fitted to another edge can tilt the pose so that the four centres still fit one, not the board's sides:
+    # at the true pose 3 or more sides are found within 1.5 px, at a pose 1.5 cm off sideways (about 6 px) the
+    # left and right sides are not
+    from flexlib.fusion.holes_board import _sides_agree
+    from flexlib.fusion.image_target import _grey
+
+    p, img, truth = outline_scene
+    gf = cv2.GaussianBlur(_grey(img), (0, 0), 0.8).astype(np.float32)
+    cfg = dict(outline_min_contrast=12.0)
+    T = np.asarray(truth["T_cam_target"], float)
+    assert _sides_agree(gf, INTR, TARGET, T, cfg)[0] >= 3
+    T2 = T.copy()
+    T2[:3, 3] += 0.015 * T[:3, 0]
+    n_ok, msg = _sides_agree(gf, INTR, TARGET, T2, cfg)
+    assert n_ok < 3 and "of the board's sides within 1.5 px" in msg
+
+
+def test_partial_rims_where_the_background_has_the_boards_colour():
+    # development scene s074: a panel of the board's colour behind hole 3 hides most of its rim (51 of 120 rays,
+    # 4 octants); its centre with the radius held is still determined to 0.04 px, so the set is found -- and
+    # refused without partial rims
+    p = _scene("study", 74)
+    assert p["board_colour_bg"] == "panel" and p["print"]["kind"] == "text"
     img, truth = pt.render(p)
-    try:
-        h = fu.detect_holes_board_first(img, INTR, TARGET, checker_square_m=p["print"]["square_m"])
-    except fu.FusionError as exc:
-        assert "of the board's sides within" in str(exc)
-        return
+    h = fu.detect_holes_board_first(img, INTR, TARGET)
     assert np.linalg.norm(h.centres - truth["centres_px"], axis=1).max() < TOL_PX
+    with pytest.raises(fu.FusionError, match="octants|rays"):
+        fu.detect_holes_board_first(img, INTR, TARGET, partial_rims=False)
+
+
+def test_texture_rims_without_a_board_are_refused():
+    # development scene s117 without its board: on fine stripes, four "rims" of texture edges once passed (edges
+    # picked within the fit's window, ~0.8 px RMS); the pooled RMS test refuses them
+    p = {**_scene("study", 117), "board": False}
+    assert p["background"] == "stripes"
+    img, _ = pt.render(p)
+    with pytest.raises(fu.FusionError):
+        fu.detect_holes_board_first(img, INTR, TARGET, checker_square_m=p["print"].get("square_m"))
 
 
 def test_u_shape_pose_recovers_a_board_from_three_sides():
@@ -192,6 +226,7 @@ def test_refusal_reason_knows_the_outline_check():
     (dict(centre_sigma_px=0.0), "centre_sigma_px"),
     (dict(outline="yes"), "outline"),
     (dict(outline_route="yes"), "outline_route"),
+    (dict(partial_rims=1), "partial_rims"),
 ])
 def test_bad_arguments_are_refused(kwargs, match):
     img = np.full((1200, 1920, 3), 128, np.uint8)

@@ -31,6 +31,10 @@ def _lattice(pts, basis="shortest"):
     import cv2
 
     P = np.asarray(pts, float)
+    if len(P) and not np.all(np.isfinite(P)):
+        P = P[np.all(np.isfinite(P), axis=1)]
+    # duplicate seed corners (the detector can return one corner twice) would make a zero spacing
+    P = P[np.unique(np.round(P, 1), axis=0, return_index=True)[1]] if len(P) else P
     if len(P) < 5:
         return None
     # a basis: the shortest difference vector and the shortest one at least 30 deg off it (a seed that skips
@@ -57,6 +61,8 @@ def _lattice(pts, basis="shortest"):
         v = P[nn] - P
         th = np.angle(np.mean(np.exp(4j * np.arctan2(v[:, 1], v[:, 0])))) / 4
         Rm = np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
+        if d0 < 1.0:
+            return None
         ij = np.rint((P - c0) @ Rm.T / d0)
     keep = np.ones(len(P), bool)
     H = None
@@ -169,7 +175,7 @@ def _densify(grey, H, ij, P, square):
     m = int(np.clip(0.3 * spacing, 3, 15)) + 2
     inside = (uv[:, 0] > m) & (uv[:, 0] < w - 1 - m) & (uv[:, 1] > m) & (uv[:, 1] < h - 1 - m)
     cand, uv = cand[inside], uv[inside]
-    if len(cand) < 5:
+    if not 5 <= len(cand) <= 20000:     # a lattice of a few px (a fine texture, not a print at 0.7-7 m) is not tried
         return None
     # X-junction test at the predicted corners: diagonal quadrant samples alike in pairs, the pairs apart
     d = 0.3

@@ -28,7 +28,16 @@ wrong set of four (issue 20). This detector finds the board first and only then 
   its circumference, its RMS and its radius agree with the target and the stated noise, the PnP residual of the
   centres passes a chi-square test at the stated centre noise, the board faces the camera at a plausible distance
   and -- board first -- the hole pose agrees with the checkerboard's. Two different sets that both pass are
-  refused as ambiguous. Every refusal is a :class:`FusionError` naming the reason.
+  refused as ambiguous. Every refusal is a :class:`FusionError` naming the reason. The edges of all four rims
+  pooled must scatter at most 0.5 px RMS: edges of a fine texture picked within the fit's +-1.2 px window scatter
+  about 1.2 / sqrt(3) = 0.69 px;
+* **partial rims** (``partial_rims``): where a background of the board's colour hides part of a rim, up to two rims
+  may be seen on fewer rays or octants than the above, each only if its centre -- with the radius held at the
+  target's, so the two whole rims fix the scale -- is determined to the stated centre noise by the arc's geometry
+  and its edges' scatter (``sigma^2 (sum u u^T)^-1`` over the edges' directions ``u``), and such a set must put 3
+  of the board's sides within 1.5 px of where its pose puts them (a checkerboard's pose does not tell its
+  placements on the half-square lattice apart). A set without a checkerboard needs ``min_outline_sides`` sides
+  within those 1.5 px.
 
 The centres are those of the circles fitted in the board plane, projected: the image of each hole's centre, not
 the centre of its ellipse (no perspective bias), as :func:`detect_holes_image` gives them.
@@ -54,6 +63,13 @@ _CHI2_999 = (10.83, 13.82, 16.27, 18.47, 20.52, 22.46, 24.32, 26.12, 27.88, 29.5
 
 
 _SIDE_TOL_PX = 1.5        # largest offset of a board side from where the holes' pose puts it (outline route)
+_PARTIAL_MIN_RAYS = 12    # fewest rays of a rim seen in part only (4 per parameter of a free circle)
+_MAX_PARTIAL = 2          # at most this many rims of a set seen in part only (two whole ones fix the scale)
+# largest RMS of all four rims' edges pooled, px: edges taken at random within the rim fit's +-1.2 px inlier window
+# (a fine texture offers one on every ray) scatter about 1.2 / sqrt(3) = 0.69 px RMS, pooled over >= 100 edges
+# within a few % of that; a rim localised at the image noise scatters far less (<= 0.36 px pooled on 322 sets
+# verified on the development scenes, >= 0.73 px for the sets a board-less stripes background gave)
+_MAX_SET_RMS_PX = 0.5
 
 
 class _Reject(Exception):
@@ -66,7 +82,7 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
                              min_ray_fraction: float = 0.25, min_coverage: int = 5, radius_tol: float = 0.04,
                              max_edge_rms_px: float = 1.0, max_candidates: int = 120, min_outline_sides: int = 2,
                              outline: bool = True, outline_min_contrast: float = 12.0,
-                             outline_route: bool = True) -> ImageHoles:
+                             outline_route: bool = True, partial_rims: bool = True) -> ImageHoles:
     """Find the target's holes on a printed board before a textured scene: board first, rims ray by ray.
 
     Beyond the thesis (Sec. F.2.1 takes circle-Hough centres on a plain board); see the module docstring.
@@ -101,7 +117,7 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         Largest number of Hough circles taken as candidates.
     min_outline_sides : int
         Candidates route only (no checkerboard to confirm the board): fewest sides of the board's outline that must
-        be found where the holes' pose puts them (0-4; 0 = no such check).
+        be found where the holes' pose puts them, each within 1.5 px of it (0-4; 0 = no such check).
     outline : bool
         Also measure the board's outer outline (as :func:`detect_holes_image`); never fails the detection.
     outline_min_contrast : float
@@ -111,6 +127,12 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         the board's outline (:mod:`.board_outline`: three straight sides at the board's known size); such a set
         must pass the same verification with at least 3 outline sides (whatever ``min_outline_sides``) and put at
         least 3 sides within 1.5 px of where its holes' pose puts them.
+    partial_rims : bool
+        Also accept up to two rims seen over part of their circumference only (a background of the board's own
+        colour behind the rest of the rim: fewer rays than ``min_ray_fraction`` or fewer octants than
+        ``min_coverage``), each on at least 12 rays and only if its centre, with the radius held at the target's,
+        is determined to ``centre_sigma_px`` (1-sigma from the arc's geometry and the edges' own scatter); such a set
+        must also put at least 3 of the board's sides within 1.5 px of where its pose puts them (any route).
 
     Returns
     -------
@@ -146,6 +168,8 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         raise FusionError(f"outline must be True or False, got {outline!r}")
     if not isinstance(outline_route, (bool, np.bool_)):
         raise FusionError(f"outline_route must be True or False, got {outline_route!r}")
+    if not isinstance(partial_rims, (bool, np.bool_)):
+        raise FusionError(f"partial_rims must be True or False, got {partial_rims!r}")
     if isinstance(min_outline_sides, bool) or not isinstance(min_outline_sides, (int, np.integer)) or \
             not 0 <= min_outline_sides <= 4:
         raise FusionError(f"min_outline_sides must be an integer 0-4, got {min_outline_sides!r}")
@@ -162,7 +186,8 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
     cfg = dict(min_contrast=float(min_contrast), centre_sigma_px=float(centre_sigma_px),
                min_ray_fraction=float(min_ray_fraction), min_coverage=int(min_coverage),
                radius_tol=float(radius_tol), max_edge_rms_px=float(max_edge_rms_px), zrange=(zmin, zmax),
-               min_sides=int(min_outline_sides), outline_min_contrast=float(outline_min_contrast))
+               min_sides=int(min_outline_sides), outline_min_contrast=float(outline_min_contrast),
+               partial_rims=bool(partial_rims))
     small = cv2.resize(grey, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
     reasons, tried = [], 0
     passed = []
@@ -181,10 +206,11 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
     checker_seen = not passed and _has_checkerboard(small, grey)
     if checker_seen and checker_square_m is None:
         # a checkerboard's squares form scaled copies of the hole pattern that pass every test of a rim; only
-        # its pose at the known square size (or the board's outline at the board's size) tells them apart
-        raise FusionError("no set of the target's holes found: a checkerboard is printed on the board, whose "
-                          "squares can mimic the holes; give checker_square_m (the board-first route)")
-    if checker_seen:
+        # its pose at the known square size (or the board's outline at the board's size) tells them apart (the
+        # lattice may also be a window grid behind a board of another print: the outline route is still tried)
+        reasons.append("a checkerboard is printed on the board, whose squares can mimic the holes; give "
+                       "checker_square_m (the board-first route)")
+    elif checker_seen:
         # the candidates route is not taken where a checkerboard is in view: its circles are free in size, so the
         # squares' scaled copies of the pattern could pass; the outline route's holes have the board's scale
         reasons.append("candidates: not tried, a checkerboard is in view (its squares can mimic the holes)")
@@ -234,7 +260,6 @@ def _outline_route(small, gf, intr, target, cfg, passed, reasons):
                        f"(best: {score.max():.2f} of the rays)")
     # the route rests on three sides of the board in view: at the verified pose they must be found again
     ocfg = {**cfg, "min_sides": max(cfg["min_sides"], 3)}
-    f = 0.5 * (intr.fx + intr.fy)
     n_passed = len(passed)
     for i in order:
         try:
@@ -242,27 +267,34 @@ def _outline_route(small, gf, intr, target, cfg, passed, reasons):
         except _Reject as exc:
             reasons.append(f"outline: {exc}")
             continue
-        # the holes' pose must put the board's sides where they are: 1.5 px is about 3 sigma of a side predicted
-        # from four centres of 0.2 px noise twice as far out (a rim drawn onto another edge tilts the pose so
-        # that the four centres still fit one, not the outline; a side may lock onto print next to it)
-        # (searched within 6 px of the prediction, not the outline measurement's 3 % of a side: print next to a side
-        # must not stand in for it)
-        try:
-            near = _board_outline(gf, intr, target, out["T_cam_target"], min_contrast=cfg["outline_min_contrast"],
-                                  window_frac=0.0, min_window_px=6.0)
-        except (ValueError, ArithmeticError, LookupError, np.linalg.LinAlgError) as exc:
-            near = _no_outline(f"outline detection failed: {exc}")
-        off = _side_offsets(near, out["T_cam_target"], target, f)
-        n_ok = sum(abs(v) <= _SIDE_TOL_PX for v in off.values())
+        n_ok, msg = _sides_agree(gf, intr, target, out["T_cam_target"], cfg)
         if n_ok < 3:
-            reasons.append(f"outline: {n_ok} of the board's sides within {_SIDE_TOL_PX:g} px of where the holes' "
-                           f"pose puts them, need 3 (offsets {', '.join(f'{k} {v:+.1f}' for k, v in off.items())} px)")
+            reasons.append(f"outline: {msg}")
             continue
         if not any(_same_set(out["centres"], p["centres"]) for p in passed):
             passed.append(out)
     if order and len(passed) == n_passed:
         reasons.append(f"outline: none of the best {len(order)} of {len(poses)} board outlines verified")
     return len(order)
+
+
+def _sides_agree(gf, intr, target, T, cfg):
+    """How many of the board's sides lie within ``_SIDE_TOL_PX`` of where pose ``T`` puts them: (n, message).
+
+    1.5 px is about 3 sigma of a side predicted from four centres of 0.2 px noise twice as far out: a rim drawn onto
+    another edge tilts the pose so that the four centres still fit one, not the outline. The sides are searched
+    within 6 px of the prediction (not the outline measurement's 3 % of a side: print next to a side must not
+    stand in for it)."""
+    f = 0.5 * (intr.fx + intr.fy)
+    try:
+        near = _board_outline(gf, intr, target, T, min_contrast=cfg["outline_min_contrast"], window_frac=0.0,
+                              min_window_px=6.0)
+    except (ValueError, ArithmeticError, LookupError, np.linalg.LinAlgError) as exc:
+        near = _no_outline(f"outline detection failed: {exc}")
+    off = _side_offsets(near, T, target, f)
+    n_ok = sum(abs(v) <= _SIDE_TOL_PX for v in off.values())
+    return n_ok, (f"{n_ok} of the board's sides within {_SIDE_TOL_PX:g} px of where the holes' pose puts them, "
+                  f"need 3 (offsets {', '.join(f'{k} {v:+.1f}' for k, v in off.items())} px)")
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -282,7 +314,7 @@ def _verify1(gf, intr, target, T0, cfg, T_grid):
     T = np.asarray(T0, float)
     uv_prev = None
     for it in range(3):
-        fits = []
+        fits, partial = [], []
         for k in range(n):
             band = ((0.75, 1.25), (0.85, 1.15), (0.9, 1.1))[it]
             fr = fit_rim(gf, intr, T, nominal[k], radii[k], band=band, min_contrast=cfg["min_contrast"],
@@ -291,11 +323,26 @@ def _verify1(gf, intr, target, T0, cfg, T_grid):
             # board's colour still counts; the first, wide pass only has to find the rim
             need = int(np.ceil((cfg["min_ray_fraction"] * (0.7 if T_grid is not None else 1.0)) * fr.n_total
                                * (0.5 if it == 0 else 1.0)))
-            if fr.n_rays < need:
-                raise _Reject(f"hole {k + 1}: rim edges on {fr.n_rays} of {fr.n_total} rays, need {need} "
-                              f"(contrast >= {cfg['min_contrast']:g} grey levels)")
+            if fr.n_rays < need or (cfg["partial_rims"] and it > 0 and
+                                    fr.coverage < cfg["min_coverage"] - (T_grid is not None)):
+                # a rim seen over part of its circumference only (a background of the board's colour behind the
+                # rest): kept as a partial rim if enough rays carry it (_partial_ok decides at the end)
+                if not (cfg["partial_rims"] and it > 0 and fr.n_rays >= max(_PARTIAL_MIN_RAYS, need // 2)):
+                    raise _Reject(f"hole {k + 1}: rim edges on {fr.n_rays} of {fr.n_total} rays, need {need} "
+                                  f"(contrast >= {cfg['min_contrast']:g} grey levels)" if fr.n_rays < need else
+                                  f"hole {k + 1}: rim edges in {fr.coverage} of 8 octants, need "
+                                  f"{cfg['min_coverage'] - (T_grid is not None)}")
+                partial.append(k)
             fits.append(fr)
-        cen = np.array([T[:3, :3] @ np.array([fr.centre_b[0], fr.centre_b[1], 0.0]) + T[:3, 3] for fr in fits])
+        if len(partial) > _MAX_PARTIAL:
+            k = partial[int(np.argmin([fits[j].n_rays for j in partial]))]
+            raise _Reject(f"hole {k + 1}: rim edges on {fits[k].n_rays} of {fits[k].n_total} rays round "
+                          f"{fits[k].coverage} of 8 octants, and {len(partial)} rims seen in part only (at most "
+                          f"{_MAX_PARTIAL})")
+        # a partial rim's centre with its radius held at the target's (the full rims fix the board's scale): on a
+        # short arc the free radius and the centre along the arc's axis trade off, the held radius removes that
+        cb = [fr.centre_known_r_b if k in partial else fr.centre_b for k, fr in enumerate(fits)]
+        cen = np.array([T[:3, :3] @ np.array([c[0], c[1], 0.0]) + T[:3, 3] for c in cb])
         if np.any(cen[:, 2] <= 0):
             raise _Reject("a hole lies behind the camera")
         uv = project_points(cen, intr)
@@ -306,22 +353,32 @@ def _verify1(gf, intr, target, T0, cfg, T_grid):
         uv_prev = uv
     min_cov = cfg["min_coverage"] - (1 if T_grid is not None else 0)
     for k, fr in enumerate(fits):
-        if fr.coverage < min_cov:
+        if k in partial:
+            _partial_ok(k, fr, cfg)
+        elif fr.coverage < min_cov:
             raise _Reject(f"hole {k + 1}: rim edges in {fr.coverage} of 8 octants, need {min_cov}")
-        lim_h = max(0.6, 4 * fr.rms_px / np.sqrt(fr.n_rays / 2.0))
+        # a partial rim: 4 sigma of the harmonics from their least-squares covariance at the edges' scatter (on
+        # a short arc they are not determined, so the test is weak there: the outline must confirm such a set)
+        lim_h = max(0.6, 4 * (fr.harmonic_sigma_px if k in partial else fr.rms_px / np.sqrt(fr.n_rays / 2.0)))
         if fr.harmonic_px > lim_h:
             raise _Reject(f"hole {k + 1}: its edges are not a circle (angular harmonic {fr.harmonic_px:.2f} px > "
                           f"{lim_h:.2f} px)")
         if fr.rms_px > cfg["max_edge_rms_px"]:
             raise _Reject(f"hole {k + 1}: rim edges scatter {fr.rms_px:.2f} px RMS about their circle > "
                           f"{cfg['max_edge_rms_px']:g} px")
-        s_r = fr.rms_px / np.sqrt(fr.n_rays / 2.0) / fr.px_per_m / radii[k]
+        s_r = max(fr.rms_px / np.sqrt(fr.n_rays / 2.0) / fr.px_per_m, fr.sigma_radius_m) / radii[k]
         if abs(fr.radius_m / radii[k] - 1) > cfg["radius_tol"] + 4 * s_r:
             raise _Reject(f"hole {k + 1}: radius {fr.radius_m * 1000:.1f} mm, the target's is "
                           f"{radii[k] * 1000:.1f} mm")
+    n_e = np.array([fr.n_rays for fr in fits], float)
+    pooled = float(np.sqrt(np.sum(n_e * np.array([fr.rms_px for fr in fits]) ** 2) / n_e.sum()))
+    if pooled > _MAX_SET_RMS_PX:
+        raise _Reject(f"the rims' edges scatter {pooled:.2f} px RMS pooled over the four holes > {_MAX_SET_RMS_PX:g} px "
+                      "(edges of a texture within the fit's window, not rims)")
     proj = project_points(target.centres() @ T[:3, :3].T + T[:3, 3], intr) if T[2, 3] > 0 else uv + np.inf
     res = np.linalg.norm(proj - uv, axis=1)
-    sig = np.maximum([fr.sigma_centre_px for fr in fits], cfg["centre_sigma_px"])
+    sig = np.maximum([fr.sigma_known_r_px if k in partial else fr.sigma_centre_px for k, fr in enumerate(fits)],
+                     cfg["centre_sigma_px"])
     dof = max(2 * n - 6, 1)
     chi = float(np.sum((res / sig) ** 2))
     if not np.isfinite(chi) or chi > _CHI2_999[min(dof, 12) - 1]:
@@ -348,14 +405,38 @@ def _verify1(gf, intr, target, T0, cfg, T_grid):
             if float(np.sum((res2 / sig[perm]) ** 2)) <= _CHI2_999[min(dof, 12) - 1]:
                 uv, T, res, fits = uv[perm], T2, res2, [fits[i] for i in perm]
     out = _result(gf.shape[:2], intr, target, T, T_sample, uv, fits, res)
+    need_sides = 3 if partial else (cfg["min_sides"] if T_grid is None else 0)
+    if need_sides:
+        # without a printed pattern to confirm the board, its outline must be where the pose puts it: sides found
+        # within 6 px of the prediction, each within 1.5 px of it (_sides_agree); a set resting on partial rims
+        # needs 3 of them whatever the route (the checkerboard's pose does not tell its placements on the
+        # half-square lattice apart)
+        n_ok, msg = _sides_agree(gf, intr, target, T, cfg)
+        if n_ok < need_sides:
+            what = f"rims of hole(s) {', '.join(str(k + 1) for k in partial)} seen in part only, and " if partial \
+                else "board outline: "
+            raise _Reject(what + msg.replace("need 3", f"need {need_sides}"))
     if T_grid is None and cfg["min_sides"] > 0:
-        # without a printed pattern to confirm the board, its outline must be where the pose puts it
         ol = _outline_fields(gf, intr, target, T, cfg["outline_min_contrast"])
         if len(ol["outline_sides"]) < cfg["min_sides"]:
             raise _Reject(f"board outline: {len(ol['outline_sides'])} of 4 sides where the holes' pose puts them, "
                           f"need {cfg['min_sides']} ({ol['outline_reason']})")
         out["_outline"] = ol
     return out
+
+
+def _partial_ok(k, fr, cfg):
+    """A rim seen over part of its circumference only counts if its centre is still determined: with the radius
+    held at the target's, the centre's 1-sigma from the arc's geometry and the edges' own scatter
+    (:attr:`.RimFit.sigma_known_r_px`) is at most the stated centre noise, and the edges fit that circle about as
+    well as a free one (their RMS about it within ``max_edge_rms_px``)."""
+    if fr.sigma_known_r_px > cfg["centre_sigma_px"]:
+        raise _Reject(f"hole {k + 1}: rim seen on {fr.n_rays} rays round {fr.coverage} of 8 octants only, its centre "
+                      f"not determined to the centre noise ({fr.sigma_known_r_px:.2f} px > "
+                      f"{cfg['centre_sigma_px']:g} px 1-sigma)")
+    if fr.rms_known_r_px > cfg["max_edge_rms_px"]:
+        raise _Reject(f"hole {k + 1}: rim seen in part only, its edges scatter {fr.rms_known_r_px:.2f} px RMS about "
+                      f"the circle of the target's radius > {cfg['max_edge_rms_px']:g} px")
 
 
 def _result(shape, intr, target, T, T_sample, uv, fits, res):

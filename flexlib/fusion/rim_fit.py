@@ -67,6 +67,22 @@ class RimFit:
         Of the octants holding at least 6 points, the fraction in which a straight line fits the points better
         than the circle does: a circle fitted through the sides of a printed square (whose points lie on straight
         lines) scores high, a true rim (an arc bulges from its chord by r (1 - cos 22.5 deg), 8 % of r) near 0.
+    harmonic_sigma_px : float
+        1-sigma of the largest harmonic amplitude from the least-squares covariance of the harmonic fit at the
+        points' own scatter: about ``rms_px * sqrt(2 / n_rays)`` round a whole rim, large on a short arc (where
+        the harmonics are not determined).
+    centre_known_r_b : np.ndarray
+        (2,) the centre fitted with the radius held at the nominal ``radius_m`` (board coordinates, m).
+    sigma_known_r_px : float
+        1-sigma (largest principal axis) of that centre, px, from ``sigma^2 (sum u u^T)^-1`` over the points' unit
+        directions ``u`` at the points' own scatter (floor 0.05 px): the arc's geometry decides it -- round a whole
+        rim ``rms_px * sqrt(2 / n)``, along the axis of an arc of half-angle a ``rms_px / sqrt(n (1/2 -
+        sin 2a / 4a))``.
+    rms_known_r_px : float
+        RMS of the points about the circle of nominal radius, px.
+    sigma_radius_m : float
+        1-sigma of the free fit's radius, m, from its full (centre and radius) covariance: on a short arc the
+        radius and the centre along the arc's axis trade off.
     """
 
     centre_b: np.ndarray
@@ -82,11 +98,39 @@ class RimFit:
     harmonic_px: float = float("inf")
     n_edge_rays: int = 0
     straight_fraction: float = 1.0
+    harmonic_sigma_px: float = float("inf")
+    centre_known_r_b: np.ndarray | None = None
+    sigma_known_r_px: float = float("inf")
+    rms_known_r_px: float = float("inf")
+    sigma_radius_m: float = float("inf")
 
 
 def _empty(c0, r0, n, px_per_m):
     return RimFit(np.asarray(c0, float), float(r0), 0, n, 0, float("inf"), float("inf"), np.zeros((0, 2)),
-                  np.zeros((0, 2)), px_per_m)
+                  np.zeros((0, 2)), px_per_m, centre_known_r_b=np.asarray(c0, float))
+
+
+def _known_radius_fit(pts, c, r0):
+    """Centre of the circle of radius ``r0`` through ``pts`` (Gauss-Newton from ``c``): (centre, residuals,
+    sum of u u^T over the points' unit directions)."""
+    cf = np.asarray(c, float).copy()
+    for _ in range(6):
+        d = pts - cf
+        rho = np.maximum(np.linalg.norm(d, axis=1), 1e-12)
+        u = d / rho[:, None]
+        res = rho - r0
+        M = u.T @ u
+        try:
+            step = np.linalg.solve(M + 1e-12 * np.eye(2), u.T @ res)
+        except np.linalg.LinAlgError:
+            break
+        cf += step
+        if np.abs(step).max() < 1e-10:
+            break
+    d = pts - cf
+    rho = np.maximum(np.linalg.norm(d, axis=1), 1e-12)
+    u = d / rho[:, None]
+    return cf, rho - r0, u.T @ u
 
 
 def _edges(prof, step, s, min_contrast, per_ray, k1, k2):
@@ -283,6 +327,21 @@ def fit_rim(gf, intr: CameraIntrinsics, T, centre_b, radius_m, *, band=(0.75, 1.
     A = np.column_stack([np.ones(n)] + [f(k * phi) for k in (2, 3, 4) for f in (np.cos, np.sin)])
     coef = np.linalg.lstsq(A, res * px_per_m, rcond=None)[0] if n > 10 else np.full(7, np.inf)
     harm = float(np.max(np.hypot(coef[1::2], coef[2::2])))
+    sig_e = max(rms_px, 0.05)                                             # edge noise, px (the points' own)
+    try:
+        ch = np.diag(np.linalg.inv(A.T @ A)) if n > 10 else np.full(7, np.inf)
+        harm_sig = float(sig_e * np.sqrt(np.max(np.maximum(ch[1::2], ch[2::2]))))
+    except np.linalg.LinAlgError:
+        harm_sig = float("inf")
+    ck, res_k, M = _known_radius_fit(pts, c, radius_m)
+    u_all = (pts - c) / np.maximum(np.linalg.norm(pts - c, axis=1), 1e-12)[:, None]
+    J3 = np.column_stack([u_all, np.ones(n)])
+    try:
+        sig_known = float(sig_e * np.sqrt(1.0 / max(np.linalg.eigvalsh(M)[0], 1e-12)))
+        sig_r = float(sig_e / px_per_m * np.sqrt(np.linalg.inv(J3.T @ J3)[2, 2]))
+    except np.linalg.LinAlgError:
+        sig_known, sig_r = float("inf"), float("inf")
+    rms_known = float(np.sqrt(np.mean(res_k ** 2)) * px_per_m)
     n_edge = int(np.isfinite(pos).any(axis=1).sum())
     n_oct, n_straight = 0, 0
     for o in range(8):
@@ -297,4 +356,4 @@ def fit_rim(gf, intr: CameraIntrinsics, T, centre_b, radius_m, *, band=(0.75, 1.
         n_straight += int(line_rms < circ_rms)
     straight = n_straight / n_oct if n_oct else 1.0
     return RimFit(c, float(r), n, n_rays, coverage, rms_px, float(max(rms_px, 0.05) * np.sqrt(2.0 / n)), exy, pts,
-                  float(px_per_m), harm, n_edge, float(straight))
+                  float(px_per_m), harm, n_edge, float(straight), harm_sig, ck, sig_known, rms_known, sig_r)
