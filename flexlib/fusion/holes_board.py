@@ -34,10 +34,13 @@ wrong set of four (issue 20). This detector finds the board first and only then 
 * **partial rims** (``partial_rims``): where a background of the board's colour hides part of a rim, up to two rims
   may be seen on fewer rays or octants than the above, each only if its centre -- with the radius held at the
   target's, so the two whole rims fix the scale -- is determined to the stated centre noise by the arc's geometry
-  and its edges' scatter (``sigma^2 (sum u u^T)^-1`` over the edges' directions ``u``), and such a set must put 3
-  of the board's sides within 1.5 px of where its pose puts them (a checkerboard's pose does not tell its
-  placements on the half-square lattice apart). A set without a checkerboard needs ``min_outline_sides`` sides
-  within those 1.5 px.
+  and its edges' scatter (``sigma^2 (sum u u^T)^-1`` over the edges' directions ``u``). Such a set must put 2 of
+  the board's sides within 1.5 px of where its pose puts them with one partial rim (three whole rims already fix
+  the pose and the partial one's centre is tested by the chi-square as a whole one's), 3 with two partial rims or
+  on the checkerboard route (whose pose does not tell its placements on the half-square lattice apart). A set
+  without a checkerboard needs ``min_outline_sides`` sides within those 1.5 px. (Fitting the rims on the colour
+  image was tried on the development scenes: it found more rim edges but also texture rims on board-less scenes,
+  so the rims are fitted on the grey image.)
 
 The centres are those of the circles fitted in the board plane, projected: the image of each hole's centre, not
 the centre of its ellipse (no perspective bias), as :func:`detect_holes_image` gives them.
@@ -132,7 +135,8 @@ def detect_holes_board_first(image, intr: CameraIntrinsics, target: CircleTarget
         colour behind the rest of the rim: fewer rays than ``min_ray_fraction`` or fewer octants than
         ``min_coverage``), each on at least 12 rays and only if its centre, with the radius held at the target's,
         is determined to ``centre_sigma_px`` (1-sigma from the arc's geometry and the edges' own scatter); such a set
-        must also put at least 3 of the board's sides within 1.5 px of where its pose puts them (any route).
+        must also put at least 2 of the board's sides within 1.5 px of where its pose puts them, 3 with two partial
+        rims or on the checkerboard route.
 
     Returns
     -------
@@ -251,13 +255,15 @@ def _outline_route(small, gf, intr, target, cfg, passed, reasons):
     if not poses:
         reasons.append(f"outline: {why}")
         return 0
-    score = np.array([_quick_rims(gf, intr, T, target.centres()[:, :2], target.radii(), cfg["min_contrast"]).min()
+    score = np.array([_quick_rims(gf, intr, T, target.centres()[:, :2], target.radii(), cfg["min_contrast"])
                       for T in poses])
-    # a ranking only (the verification decides): a pose from three sides may put a rim a few px off
-    order = [i for i in np.argsort(-score, kind="stable") if score[i] >= 0.15][:3]
+    # a ranking only (the verification decides): a pose from three sides may put a rim a few px off; ranked by the
+    # second weakest hole, as one rim may be seen in part only (a background of the board's colour behind it)
+    s2 = np.sort(score, axis=1)[:, 1]
+    order = [i for i in np.lexsort((-score.min(axis=1), -s2)) if s2[i] >= 0.15][:3]
     if not order:
-        reasons.append(f"outline: {len(poses)} board outline(s), none with a rim at each predicted hole "
-                       f"(best: {score.max():.2f} of the rays)")
+        reasons.append(f"outline: {len(poses)} board outline(s), none with a rim at three predicted holes "
+                       f"(best: {s2.max():.2f} of the rays)")
     # the route rests on three sides of the board in view: at the verified pose they must be found again
     ocfg = {**cfg, "min_sides": max(cfg["min_sides"], 3)}
     n_passed = len(passed)
@@ -405,12 +411,16 @@ def _verify1(gf, intr, target, T0, cfg, T_grid):
             if float(np.sum((res2 / sig[perm]) ** 2)) <= _CHI2_999[min(dof, 12) - 1]:
                 uv, T, res, fits = uv[perm], T2, res2, [fits[i] for i in perm]
     out = _result(gf.shape[:2], intr, target, T, T_sample, uv, fits, res)
-    need_sides = 3 if partial else (cfg["min_sides"] if T_grid is None else 0)
+    # without a printed pattern to confirm the board, its outline must be where the pose puts it: sides found
+    # within 6 px of the prediction, each within 1.5 px of it (_sides_agree). One partial rim: the three whole ones
+    # already fix the pose (6 coordinates) and the partial one, determined to the stated noise, is tested by the
+    # chi-square as a whole one's centre; two partial rims, or a checkerboard's pose (which does not tell its
+    # placements on the half-square lattice apart): 3 sides
+    if partial:
+        need_sides = 3 if (len(partial) >= 2 or T_grid is not None) else max(cfg["min_sides"], 2)
+    else:
+        need_sides = cfg["min_sides"] if T_grid is None else 0
     if need_sides:
-        # without a printed pattern to confirm the board, its outline must be where the pose puts it: sides found
-        # within 6 px of the prediction, each within 1.5 px of it (_sides_agree); a set resting on partial rims
-        # needs 3 of them whatever the route (the checkerboard's pose does not tell its placements on the
-        # half-square lattice apart)
         n_ok, msg = _sides_agree(gf, intr, target, T, cfg)
         if n_ok < need_sides:
             what = f"rims of hole(s) {', '.join(str(k + 1) for k in partial)} seen in part only, and " if partial \
