@@ -8,7 +8,10 @@ gradients, blur, sensor noise and JPEG compression (see :mod:`._textured_f`):
 
 * ``study`` -- 60 scenes, backgrounds from the generators ``noise``, ``stripes``, ``buildings``, ``foliage``;
 * ``heldout`` -- 66 scenes from another seed and the other generators ``bricks``, ``mosaic``, ``street``,
-  ``graffiti``; the detector was tuned on the study set only, the notebook reports on this one.
+  ``graffiti``; the notebook reports on this one. It is drawn from seed offset 401: the first held-out set (offset
+  301) was looked at while the detector was developed and was replaced by a fresh one once the design was frozen;
+  the detector was developed on the study generators only (``scene("study", k)`` for k = 0-299: the study set
+  and further development scenes of the same generators).
 
 An image takes about 0.2 s to render, so the images are not stored: ``scenes.json`` holds each scene's parameters
 (seed, pose, print, background, light, noise, JPEG quality) with its truth (``T_cam_target`` and the projected
@@ -30,7 +33,7 @@ __all__ = ["generate", "scene", "scene_set", "render", "SETS"]
 
 #: name -> (seed offset, number of scenes, background generators)
 SETS = {"study": (300, 60, ("noise", "stripes", "buildings", "foliage")),
-        "heldout": (301, 66, ("bricks", "mosaic", "street", "graffiti"))}
+        "heldout": (401, 66, ("bricks", "mosaic", "street", "graffiti"))}
 SQUARES_M = (0.10, 0.12, 0.15, 0.20)
 
 
