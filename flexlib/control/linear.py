@@ -74,16 +74,25 @@ def linearise(model, q_r):
     q_r = np.asarray(q_r, dtype=float)
     qf_eq = m.static_equilibrium(q_r)
     q_eq = np.r_[q_r, qf_eq]
-    M = m.mass_matrix(q_eq)
+    kern, prm = m.kernels, m.params                # the compiled evaluation (2N + 1 calls per point)
+    zero, Mw, cw, gw = np.zeros(N), np.empty((N, N)), np.empty(N), np.empty(N)
+
+    def gravity(q):
+        kern.mcg(np.ascontiguousarray(q, dtype=float), zero, prm, Mw, cw, gw)
+        return gw.copy()
+
+    g_eq = gravity(q_eq)
+    M = Mw.copy()
+    M[range(n), range(n)] += m.armature           # the drives' reflected inertia, as in the model's mass_matrix
     dg = np.empty((N, N))
     for k in range(N):
         e = np.zeros(N)
         e[k] = 1e-6
-        dg[:, k] = (m.gravity(q_eq + e) - m.gravity(q_eq - e)) / 2e-6
+        dg[:, k] = (gravity(q_eq + e) - gravity(q_eq - e)) / 2e-6
     Minv = np.linalg.inv(M)
     Ac = np.block([[np.zeros((N, N)), np.eye(N)], [-Minv @ (dg + m.stiffness), -Minv @ m.damping]])
     Bc = np.vstack([np.zeros((N, n)), Minv[:, :n]])
-    tau_eq = m.gravity(q_eq) + m.k_diag * q_eq
+    tau_eq = g_eq + m.k_diag * q_eq
     return {"Ac": Ac, "Bc": Bc, "q_eq": q_eq, "qf_eq": qf_eq, "tau_eq": tau_eq[:n]}
 
 
