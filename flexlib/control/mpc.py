@@ -184,8 +184,11 @@ def compensated_joints(model, q_r, *, iterations: int = 3) -> np.ndarray:
     n, N = model.n_links, model.N
     c_last = inclination_matrix(model)[-1]
 
-    def pose(q_full):
-        return np.r_[model.tip_positions(q_full)[-1], c_last @ q_full]
+    kern, prm, tips = model.kernels, model.params, np.empty(2 * n)
+
+    def pose(q_full):                       # last tip (Eq. (C.4), compiled kernel) and last link's end inclination
+        kern.tips(np.ascontiguousarray(q_full, dtype=float), prm, tips)
+        return np.r_[tips[-2:], c_last @ q_full]
 
     q_r = np.asarray(q_r, dtype=float)
     target = pose(np.r_[q_r, np.zeros(N - n)])
@@ -250,6 +253,7 @@ class MPC:
                       "c": sig * (cq["WG"] @ np.tile(u_j, H) - cq["W"] @ np.tile(x_j, H)),
                       "D": sig * (cq["WG"] + cq["SR"]) @ Tn})
         self.points, self.t_points = pts, tj
+        self._tp = [float(v) for v in tj]
         self.Xr, self.Ur = self._reference(q_comp - q_pts, tj, np.array([p["qf"] for p in pts]))
         self._sub = stable_substeps(m, self.Ts, q=pts[-1]["x"][:N])
         self._h = self.Ts / self._sub
@@ -326,7 +330,14 @@ class MPC:
         self.last = {}
 
     def _point_at(self, t: float) -> int:
-        return int(np.argmin(np.abs(self.t_points - t)))
+        """The schedule point nearest t (the first of two equally near): ``argmin |t_j - t|`` by a walk from the
+        last point (|t_j - t| is unimodal in j for sorted t_j, so the walk stops where argmin does)."""
+        tp, j = self._tp, self.j
+        while j > 0 and abs(tp[j - 1] - t) <= abs(tp[j] - t):
+            j -= 1
+        while j + 1 < len(tp) and abs(tp[j + 1] - t) < abs(tp[j] - t):
+            j += 1
+        return j
 
     def gradient(self, k: int, j: int, xh: np.ndarray) -> np.ndarray:
         """Gradient of the QP at sample k, point j, filtered estimate x̂ (scaled like the point's Hessian).
