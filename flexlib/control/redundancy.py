@@ -422,9 +422,9 @@ def clik(q0, desired, t_end: float, *, lengths, settings: CLIKSettings, rigid: R
             kw = (PROJECTORS.index(settings.projector), float(settings.beta), Kp, Kv, float(settings.damping) ** 2,
                   float(settings.w0), float(settings.lambda_max))
 
-            def rhs_at(t, y, x, xd, xdd, Wz=None):
+            def rhs_at(t, y, x, xd, xdd):
                 q, qd = np.ascontiguousarray(y[:n]), np.ascontiguousarray(y[n:])
-                W, z = flex(q, qd) if Wz is None else Wz
+                W, z = flex(q, qd)
                 acc = np.empty(n)
                 if _weighted_acc_k(q, qd, x, xd, xdd, L, np.ascontiguousarray(W, dtype=float),
                                    np.ascontiguousarray(z, dtype=float), *kw, acc) != 0:
@@ -460,12 +460,7 @@ def clik(q0, desired, t_end: float, *, lengths, settings: CLIKSettings, rigid: R
         Q, QD = np.ascontiguousarray(Y[:, :n]), np.ascontiguousarray(Y[:, n:])
         # q̈ at the outputs from the desired motion evaluated on the whole output grid at once (equal to the
         # one-time evaluations of the integration to rounding, ~1e-15 relative)
-        # (and the flexible-aware W, z at all outputs at once when ``flex`` offers it, FlexAware.batch)
-        if settings.method == "LMEE" and callable(getattr(flex, "batch", None)):
-            Wb, zb = flex.batch(Q, QD)
-            QDD = np.array([rhs_at(*a, Wz=(W, z))[n:] for *a, W, z in zip(t_out, Y, Xo, XDo, XDDo, Wb, zb)])
-        else:
-            QDD = np.array([rhs_at(*a)[n:] for a in zip(t_out, Y, Xo, XDo, XDDo)])
+        QDD = np.array([rhs_at(*a)[n:] for a in zip(t_out, Y, Xo, XDo, XDDo)])
     else:
         raise ValueError(f"integrator must be 'euler' or 'DOP853', got {integrator!r}")
     if not (np.all(np.isfinite(Q)) and np.all(np.isfinite(QD)) and np.all(np.isfinite(QDD))):
@@ -614,7 +609,7 @@ class FlexAware:
         self._Kinv = 1.0 / np.asarray(model.k_diag, dtype=float)[n:]
         self._M, self._c, self._g = np.empty((N, N)), np.empty(N), np.empty(N)
         self._q, self._qd = np.zeros(N), np.zeros(N)
-        self._mcg = model.kernels.mcg if getattr(model, "backend", "python") == "numba" else None
+        self._mcg = model.kernels.mcg        # compiled (numba backend) or the generated Python code (python backend)
 
     def __call__(self, q, qd):
         """W and z at joint state (q, q̇) (beyond the thesis; see the class docstring).
@@ -630,32 +625,21 @@ class FlexAware:
         z : ndarray (n,)
         """
         n = self._n
-        M, c = self._mc(q, qd)
-        if self._mcg is not None:                 # compiled (equal to the numpy lines below to ~1e-15)
-            W, z = np.empty((n, n)), np.empty(n)
-            if not _flex_wz_k(M, c, n, self._Kinv, self.gamma, W, z):
-                raise FloatingPointError("the LMEE weight W is not positive definite")
-            return W, z
-        Mrr, Mrf, cf = M[:n, :n], M[:n, n:], c[n:]
-        B = Mrf * self._Kinv
-        Wf = B @ Mrf.T
-        W = Wf + self.gamma * np.trace(Wf) / np.trace(Mrr) * Mrr
-        return W, -np.linalg.solve(W, B @ cf)
+        W, z = np.empty((n, n)), np.empty(n)
+        self._wz(q, qd, W, z)
+        return W, z
 
-    def _mc(self, q, qd):
+    def _wz(self, q, qd, W, z):
         n = self._n
         self._q[:n], self._qd[:n] = q, qd
-        if self._mcg is not None:
-            self._mcg(self._q, self._qd, self.model.params, self._M, self._c, self._g)
-            return self._M, self._c
-        M, c, _ = self.model.mcg(self._q, self._qd)
-        return M, c
+        self._mcg(self._q, self._qd, self.model.params, self._M, self._c, self._g)
+        if not _flex_wz_k(self._M, self._c, n, self._Kinv, self.gamma, W, z):     # compiled, Cholesky
+            raise FloatingPointError("the LMEE weight W is not positive definite")
 
     def batch(self, Q, QD):
         """W and z at many joint states at once (the CLIK's accelerations at its output times).
 
-        Beyond the thesis. Equal to :meth:`__call__` per state up to rounding (stacked matrix products and solves,
-        ~1e-15 relative).
+        Beyond the thesis. The same as :meth:`__call__` per state.
 
         Parameters
         ----------
@@ -667,17 +651,12 @@ class FlexAware:
         W : ndarray (K, n, n)
         z : ndarray (K, n)
         """
-        n, N = self._n, self._N
+        n = self._n
         Q, QD = np.asarray(Q, dtype=float), np.asarray(QD, dtype=float)
-        M, c = np.empty((len(Q), N, N)), np.empty((len(Q), N))
+        W, z = np.empty((len(Q), n, n)), np.empty((len(Q), n))
         for k in range(len(Q)):
-            M[k], c[k] = self._mc(Q[k], QD[k])
-        Mrr, Mrf, cf = M[:, :n, :n], M[:, :n, n:], c[:, n:]
-        B = Mrf * self._Kinv
-        Wf = B @ np.swapaxes(Mrf, -1, -2)
-        scale = self.gamma * np.trace(Wf, axis1=-2, axis2=-1) / np.trace(Mrr, axis1=-2, axis2=-1)
-        W = Wf + scale[:, None, None] * Mrr
-        return W, -np.linalg.solve(W, (B @ cf[..., None]))[..., 0]
+            self._wz(Q[k], QD[k], W[k], z[k])
+        return W, z
 
 
 # ------------------------------------------------------------------------------------------ re-exports
