@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import os
 import importlib.util
+import re
 import sys
 import time
 from pathlib import Path
@@ -66,6 +67,35 @@ def _cse_lines(exprs, assigns, prefix="x"):
 UNROLL_MAX_N = 12
 
 
+_GRAM_ITEM = re.compile(r"\b(G|mu|Jr|Ar)\[(\d+)(?:, (\d+))?\]")
+
+
+def _scalar_loads(lines: list[str]) -> list[str]:
+    """Each Gram-array element (``G[a, b]``, ``mu[a]``, ``Jr[r]``, ``Ar[r, k]``) read once into a local scalar,
+    placed just before its first use; the arithmetic is unchanged (the same products and sums in the same order,
+    so the same bits).
+
+    Why: numba lowers every ``G[a, b]`` to its own index computation and load, ~1200 of them in the N = 12
+    assembly, and LLVM's function passes took ~50 s to merge them (the whole first compile of the 3-links x
+    3-modes model ~60 s); with one load per distinct element it compiles in ~11 s and runs as fast.
+    """
+    seen: set = set()
+    out = []
+    for line in lines:
+        loads = []
+
+        def local(m):
+            name = "_".join(x for x in (m.group(1), m.group(2), m.group(3)) if x)
+            if name not in seen:
+                seen.add(name)
+                loads.append(f"    {name} = {m.group(0)}")
+            return name
+
+        body = _GRAM_ITEM.sub(local, line)
+        out += loads + [body]
+    return out
+
+
 def _unrolled_mcg(sym, uq, uqd, up) -> list[str]:
     """Straight-line ``mcg_w``: Jacobian entries as local scalars, then H = G J and M = Jᵀ H per Gram group."""
     N = sym.N
@@ -92,6 +122,7 @@ def _unrolled_mcg(sym, uq, uqd, up) -> list[str]:
         "    gx = p[N_PARAMS - 2]",
         "    gy = p[N_PARAMS - 1]",
     ]
+    n_head = len(lines)
     Macc: dict = {}
     cacc: dict = {k: [] for k in range(N)}
     gacc: dict = {k: [] for k in range(N)}
@@ -128,7 +159,7 @@ def _unrolled_mcg(sym, uq, uqd, up) -> list[str]:
                 lines.append(f"    M[{l}, {k}] = M[{k}, {l}]")
         lines.append(f"    c[{k}] = " + (" + ".join(cacc[k]) or "0.0"))
         lines.append(f"    g[{k}] = -(" + (" + ".join(gacc[k]) or "0.0") + ")")
-    return lines
+    return lines[:n_head] + _scalar_loads(lines[n_head:])
 
 
 def generate_source(sym: "StructuredArm") -> str:
