@@ -139,11 +139,12 @@ class Design:
         m = self.model
         if "ws" not in self.cache:
             N = m.N
-            self.cache["ws"] = (np.zeros(N), np.zeros(N), np.empty((N, N)), np.empty(N), np.empty(N))
-        q, qd, M, c, g = self.cache["ws"]
+            self.cache["ws"] = (np.zeros(N), np.zeros(N), np.empty((N, N)), np.empty(N), np.empty(N),
+                                m.kernels.work_arrays(m.params))
+        q, qd, M, c, g, ws = self.cache["ws"]
         n = self.n
         q[:n], qd[:n] = q_r, qd_r
-        m.kernels.mcg(q, qd, m.params, M, c, g)
+        m.kernels.mcg_w(q, qd, m.params, M, c, g, ws)    # the Gram part of ws is built once, not on every call
         return M[:n, :n] + self.armature_matrix, c[:n].copy(), g[:n].copy()
 
     @property
@@ -175,7 +176,12 @@ class Design:
         """
         K = q_path.shape[0]
         idx = np.unique(np.r_[np.arange(0, K, every), K - 1])
-        G = np.array([self.rigid(q_path[k], np.zeros(self.n))[2] for k in idx])
+        m, n = self.model, self.n
+        Q = np.zeros((idx.size, m.N))
+        Q[:, :n] = q_path[idx]
+        G = np.empty_like(Q)
+        m.kernels.gravity_many(Q, m.params, G)             # = rigid(q, 0)[2] row by row, in one compiled call
+        G = G[:, :n]
         return np.stack([np.interp(np.arange(K), idx, G[:, j]) for j in range(self.n)], axis=1)
 
     def inertia_max(self) -> np.ndarray:

@@ -418,6 +418,14 @@ def link_modes(rho, EI, length, m_D, J_D, M_D, n_modes) -> LinkModes:
     if M_D**2 > m_D * J_D * (1 + 1e-9) + 1e-300:
         raise ValueError(f"tip mass matrix [[m_D, M_D], [M_D, J_D]] must be positive semi-definite "
                          f"(M_D^2 <= m_D*J_D); got m_D={m_D}, J_D={J_D}, M_D={M_D}")
+    return _solve_link(rho, EI, L, m_D, J_D, M_D, n_modes)
+
+
+@functools.lru_cache(maxsize=512)
+def _solve_link(rho: float, EI: float, L: float, m_D: float, J_D: float, M_D: float, n_modes: int) -> LinkModes:
+    """:func:`link_modes` on validated inputs, memoised: the result is a pure function of these seven numbers and
+    immutable (frozen dataclass, read-only arrays), so equal inputs share one object (a benchmark case builds the
+    truth's and the design model's modes, 2-3 ms a link, on every call)."""
     mu, eta, j = m_D / (rho * L), M_D / (rho * L**2), J_D / (rho * L**3)
     lam = _find_roots(n_modes, mu, eta, j)
     beta = lam / L

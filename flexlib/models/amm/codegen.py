@@ -9,6 +9,7 @@ hashes the derivation, this generator and the kernels, so any change to them reg
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import importlib.util
@@ -270,9 +271,11 @@ def generate_source(sym: "StructuredArm") -> str:
     return "\n".join(src) + "\n"
 
 
+@functools.lru_cache(maxsize=None)
 def derivation_hash(n_links: int, n_modes: int) -> str:
     """Cache key of the generated code: hash of the derivation, generator and kernel sources, sympy's version and
-    (n, n_f). Beyond the thesis (software infrastructure).
+    (n, n_f). Beyond the thesis (software infrastructure). Computed once per process and size (the sources a
+    running process has imported do not change under it; reading them took 2 ms per model built).
 
     Parameters
     ----------

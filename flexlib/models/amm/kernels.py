@@ -242,6 +242,34 @@ def tips_many(Q, p, out):
             out[k, 2 * i + 1] = V[TIPS[i], 1]
 
 
+def gravity_many(Q, p, out):
+    """Gravity forces g(q), Eq. (C.63), of every row of Q (K, N) at rest into out (K, N): ``mcg_w`` row by row with
+    one workspace (the same arithmetic as :func:`mcg`, so the same bits).
+
+    Parameters
+    ----------
+    Q : numpy.ndarray, shape (K, N)
+        Generalised coordinates, one state per row [rad, m].
+    p : numpy.ndarray, shape (N_PARAMS,)
+        Parameter vector.
+    out : numpy.ndarray, shape (K, N)
+        Output: g(q) per row [N m, N].
+
+    Returns
+    -------
+    None
+    """
+    ws = work_arrays(p)
+    M = np.empty((N, N))
+    c = np.empty(N)
+    g = np.empty(N)
+    qd = np.zeros(N)
+    for k in range(Q.shape[0]):
+        mcg_w(Q[k], qd, p, M, c, g, ws)
+        for i in range(N):
+            out[k, i] = g[i]
+
+
 # ----------------------------------------------------------------------------------------------- linear algebra
 def chol_solve(A, b, off, m):
     """Solve ``A[s, s] x = b[s]`` for the block ``s = off:off+m`` of a symmetric positive definite A, in place.
