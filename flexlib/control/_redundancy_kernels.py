@@ -222,7 +222,7 @@ def _clik_acc_k(q, qd, xdes, xddes, xdddes, L, m_rod, rot, m_tip, method, proj, 
                        w0, lam_max, qdd, _clik_work(q.size))
 
 
-@_njit(inline="always")
+@_njit
 def _clik_acc_w(q, qd, xdes, xddes, xdddes, L, m_rod, rot, m_tip, method, proj, beta, Kp, Kv, lam2_fixed, w0,
                 lam_max, qdd, wk):
     """:func:`_clik_acc_k` with the work arrays ``wk`` of :func:`_clik_work` (no allocation per call)."""
