@@ -71,7 +71,7 @@ UNROLL_MAX_N = 12
 _GRAM_ITEM = re.compile(r"\b(G|mu|Jr|Ar)\[(\d+)(?:, (\d+))?\]")
 
 
-def _scalar_loads(lines: list[str]) -> list[str]:
+def _scalar_loads(lines: list[str], head: list[str]) -> list[str]:
     """Each Gram-array element (``G[a, b]``, ``mu[a]``, ``Jr[r]``, ``Ar[r, k]``) read once into a local scalar,
     placed just before its first use; the arithmetic is unchanged (the same products and sums in the same order,
     so the same bits).
@@ -80,6 +80,7 @@ def _scalar_loads(lines: list[str]) -> list[str]:
     assembly, and LLVM's function passes took ~50 s to merge them (the whole first compile of the 3-links x
     3-modes model ~60 s); with one load per distinct element it compiles in ~11 s and runs as fast.
     """
+    taken = set(re.findall(r"\b[A-Za-z_]\w*\b", "\n".join(head + lines)))
     seen: set = set()
     out = []
     for line in lines:
@@ -88,6 +89,8 @@ def _scalar_loads(lines: list[str]) -> list[str]:
         def local(m):
             name = "_".join(x for x in (m.group(1), m.group(2), m.group(3)) if x)
             if name not in seen:
+                if name in taken:             # a parameter or local of that name would be shadowed
+                    raise RuntimeError(f"generated name {name!r} is already used in mcg_w")
                 seen.add(name)
                 loads.append(f"    {name} = {m.group(0)}")
             return name
@@ -160,7 +163,7 @@ def _unrolled_mcg(sym, uq, uqd, up) -> list[str]:
                 lines.append(f"    M[{l}, {k}] = M[{k}, {l}]")
         lines.append(f"    c[{k}] = " + (" + ".join(cacc[k]) or "0.0"))
         lines.append(f"    g[{k}] = -(" + (" + ".join(gacc[k]) or "0.0") + ")")
-    return lines[:n_head] + _scalar_loads(lines[n_head:])
+    return lines[:n_head] + _scalar_loads(lines[n_head:], lines[:n_head])
 
 
 def generate_source(sym: "StructuredArm") -> str:
