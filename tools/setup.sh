@@ -28,7 +28,9 @@ fi
 
 [ -x .venv/bin/python ] || "$PYTHON" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
-.venv/bin/python -m pip install -q -r environment.txt
-.venv/bin/python -m pip install -q --no-deps -e .
+# --no-compile: byte-compiling every installed module took half of the install (82 s -> 40 s on a fresh venv, 2
+# cores); Python writes the .pyc of the modules actually imported on first import instead.
+.venv/bin/python -m pip install -q --no-compile -r environment.txt
+.venv/bin/python -m pip install -q --no-compile --no-deps -e .
 touch .venv/.installed
 echo "[setup] environment ready: $(.venv/bin/python --version), flexlib installed editable"
