@@ -255,3 +255,29 @@ def test_rim_fit_is_robust_to_a_textured_interior(checker_scene):
         uv = fu.project_points(fu.transform_points(T, [[*fr.centre_b, 0.0]]), INTR)[0]
         assert np.linalg.norm(uv - truth["centres_px"][k]) < 0.3
         assert abs(fr.radius_m - 0.105) < 0.002 and fr.n_rays > 60 and fr.coverage >= 6
+
+
+def test_a_rim_with_gaps_on_a_checkerboard_before_a_panel_of_the_boards_colour():
+    # development scene s499: a panel of the board's colour behind hole 2, where the print's light squares meet the
+    # rim, leaves its edges in clusters all round it (8 octants, ~30 of 120 rays): its angular harmonics are not
+    # determined as round a whole rim, so it is tested as a rim seen in part (centre to the stated noise, the
+    # outline confirming the set) -- without partial rims it is refused as "not a circle"
+    p = _scene("study", 499)
+    assert p["board_colour_bg"] == "panel" and p["print"]["kind"] == "checker"
+    img, truth = pt.render(p)
+    h = fu.detect_holes_board_first(img, INTR, TARGET, checker_square_m=p["print"]["square_m"])
+    assert np.linalg.norm(h.centres - truth["centres_px"], axis=1).max() < TOL_PX
+    with pytest.raises(fu.FusionError, match="not a circle"):
+        fu.detect_holes_board_first(img, INTR, TARGET, checker_square_m=p["print"]["square_m"], partial_rims=False)
+
+
+@pytest.mark.parametrize("k", [19, 358])
+def test_text_prints_whose_holes_the_circle_candidates_miss(k):
+    # development scenes: s019 (three holes among the candidates, the fourth behind a panel of the board's colour:
+    # a set completed from two holes where one of the two predicted ones has a rim), s358 (one side of the board
+    # seen only from about a third of its length on: its corner found that far short of the line's supported end)
+    p = _scene("study", k)
+    assert p["print"]["kind"] == "text"
+    img, truth = pt.render(p)
+    h = fu.detect_holes_board_first(img, INTR, TARGET)
+    assert np.linalg.norm(h.centres - truth["centres_px"], axis=1).max() < TOL_PX

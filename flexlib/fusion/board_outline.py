@@ -8,8 +8,9 @@ the board is found by its outline, the holes are then predicted from its pose an
    straight) and collinear segments (within ``tol_px`` of one line, ``2 deg``) are merged into lines, each with
    its supported extent and length (the union of its segments);
 2. a **corner** is a pair of lines meeting at 25-155 deg whose crossing lies near a supported end of each (up to
-   a quarter of the shortest board side the searched distances allow short of it: text across a corner, a
-   background of the board's colour; a few px past it);
+   0.8 of the shortest board side the searched distances allow short of it: text across a corner, a background
+   of the board's colour along most of a side; up to 25 px past it: a background edge running on); a ranking
+   only, the rims verify (0.4 and 12 px missed the board on development scenes where a side was seen in part);
 3. a **U-shape** is a line with a corner at each end whose other two lines leave on the same side: three sides of
    the board. Its two corners and the vanishing point of its two legs (parallel in space) give the board's pose at
    its known size in closed form: the legs' 3-D direction ``d`` is the back-projected vanishing point, the corner
@@ -26,6 +27,9 @@ from __future__ import annotations
 import numpy as np
 
 __all__: list = []
+
+_GAP_FRAC = 0.8      # a corner may lie this fraction of the shortest side short of a line's supported end
+_OVER_PX = 25.0      # ... or this many px past it
 
 
 def _segments(small, intr, min_len_px=24.0):
@@ -62,20 +66,22 @@ def _merge_lines(seg, L, f, tol_px, min_support_px, seed_len_px=40.0, max_lines=
             break
         c, u = 0.5 * (p0[i] + p1[i]), d[i] / ln[i]
         n = np.array([-u[1], u[0]])
-        mem = np.zeros(len(seg), bool)
+        # the free segments within 10 deg of the seed (the exact tests below on these only: the same lines, faster)
+        sub = np.nonzero(free & (np.abs((th - th[i] + np.pi / 2) % np.pi - np.pi / 2) < np.radians(10.0)))[0]
+        q0, q1, ths, Ls = p0[sub], p1[sub], th[sub], L[sub]
         for _ in range(2):
-            da = np.abs((th - np.arctan2(u[1], u[0]) + np.pi / 2) % np.pi - np.pi / 2)
-            mem = free & (np.abs((p0 - c) @ n) < tol) & (np.abs((p1 - c) @ n) < tol) & (da < ang_tol)
-            mem[i] = True
-            P = np.concatenate([p0[mem], p1[mem]])
-            w = np.concatenate([L[mem], L[mem]])
+            da = np.abs((ths - np.arctan2(u[1], u[0]) + np.pi / 2) % np.pi - np.pi / 2)
+            ms = (np.abs((q0 - c) @ n) < tol) & (np.abs((q1 - c) @ n) < tol) & (da < ang_tol)
+            ms[sub == i] = True
+            P = np.concatenate([q0[ms], q1[ms]])
+            w = np.concatenate([Ls[ms], Ls[ms]])
             c = (P * w[:, None]).sum(axis=0) / w.sum()
             Q = (P - c) * np.sqrt(w[:, None])
             _, vec = np.linalg.eigh(Q.T @ Q)
             n = vec[:, 0]
             u = np.array([n[1], -n[0]])
-        free[mem] = False
-        iv = np.sort(np.column_stack([(p0[mem] - c) @ u, (p1[mem] - c) @ u]), axis=1)
+        free[sub[ms]] = False
+        iv = np.sort(np.column_stack([(q0[ms] - c) @ u, (q1[ms] - c) @ u]), axis=1)
         iv = iv[np.argsort(iv[:, 0])]
         sup, a0, a1 = 0.0, iv[0, 0], iv[0, 1]
         for a, b in iv[1:]:                                        # union of the segments' intervals
@@ -121,6 +127,11 @@ def _corners(lines, gap, over):
     return out
 
 
+def _cross3(a, b):
+    """Cross product of two 3-vectors (``np.cross`` costs ~50 us a call, this ~2 us)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _leg_dir(line, end):
     """Unit image direction of a line leaving its corner at ``end`` (0: towards s1, 1: towards s0)."""
     return line["u"] if end == 0 else -line["u"]
@@ -129,7 +140,7 @@ def _leg_dir(line, end):
 def _u_pose(x1, x2, la, lc, ta, W, H):
     """Board pose from a U-shape: base corners x1, x2 (normalised), legs la, lc (homogeneous lines), ta the image
     direction of leg a from x1. Returns a 4 x 4 ``{}^C T_B`` or None."""
-    v = np.cross(la, lc)                                          # vanishing point of the legs
+    v = _cross3(la, lc)                                          # vanishing point of the legs
     nv = np.linalg.norm(v)
     if nv < 1e-12:
         return None
@@ -149,7 +160,7 @@ def _u_pose(x1, x2, la, lc, ta, W, H):
     x = (P2 - P1) / W
     y = d - (d @ x) * x
     y /= np.linalg.norm(y)
-    z = np.cross(x, y)
+    z = _cross3(x, y)
     centre = 0.5 * (P1 + P2) + 0.5 * H * y
     if z @ centre > 0:                                            # the board's z axis towards the camera
         x, z = -x, -z
@@ -158,7 +169,7 @@ def _u_pose(x1, x2, la, lc, ta, W, H):
     return T
 
 
-def _outline_poses(small, intr, target, zrange, tol_px=2.0, max_poses=60):
+def _outline_poses(small, intr, target, zrange, tol_px=2.0, max_poses=120):
     """Board poses from U-shapes of the outline (see the module docstring): list of 4 x 4, and a reason when empty."""
     f = 0.5 * (intr.fx + intr.fy)
     W, H = float(target.width), float(target.height)
@@ -169,7 +180,7 @@ def _outline_poses(small, intr, target, zrange, tol_px=2.0, max_poses=60):
     lines = _merge_lines(seg, L, f, tol_px, 0.25 * side_min)
     if len(lines) < 3:
         return [], f"{len(lines)} straight edges of a board side's length, need 3"
-    gap, over = 0.4 * side_min / f, 12.0 / f
+    gap, over = _GAP_FRAC * side_min / f, _OVER_PX / f
     corners = _corners(lines, gap, over)
     hom = [np.array([l["n"][0], l["n"][1], -(l["n"] @ l["c"])]) for l in lines]
     poses, seen = [], set()

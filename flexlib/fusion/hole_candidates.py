@@ -4,7 +4,9 @@ Beyond the thesis (issue 20); used by :func:`flexlib.fusion.holes_board.detect_h
 checkerboard is in view. Every circle ``cv2.HOUGH_GRADIENT_ALT`` gives (up to ``max_candidates``) and every closed
 contour ellipse is kept if a ray test finds a rim round most of it (a face-on circle in the image, free radius,
 two passes); sets of n are ranked by the residual of an affine image of the pattern (vectorised over all sets and
-their cyclic orders), or completed from two candidates and a face-on similarity when no n are found.
+their cyclic orders), or completed from two candidates and a face-on similarity when no n are found (a completed
+set is kept if all but one of its holes show a rim: the last may be hidden in part by a background of the board's
+colour; the verification decides).
 """
 from __future__ import annotations
 
@@ -89,7 +91,6 @@ def _pair_sets(gf, cc, pat, radii, min_contrast, max_hyp=2000):
     """Sets completed from two candidates: the similarity (face-on, board facing the camera) that maps two pattern
     holes onto them predicts the others, whose rims are then looked for there. (error, rows) best first."""
     n = len(pat)
-    out = []
     hyp = []
     for i, j in combinations(range(len(cc)), 2):
         for a in range(n):
@@ -104,41 +105,53 @@ def _pair_sets(gf, cc, pat, radii, min_contrast, max_hyp=2000):
                 rr = np.array([cc[i, 2] / radii[a], cc[j, 2] / radii[b]])
                 if abs(rr[0] / rr[1] - 1) > 0.2 or abs(rr.mean() / scale - 1) > 0.2:
                     continue
-                hyp.append((abs(np.log(rr.mean() / scale)), i, j, a, b, m, wi - m * za))
+                hyp.append((abs(np.log(rr.mean() / scale)), m, wi - m * za, {a: cc[i], b: cc[j]}))
     hyp.sort(key=lambda h: h[0])
-    hyp = hyp[:max_hyp]
+    return _complete(gf, [h[1:] for h in hyp[:max_hyp]], pat, radii, min_contrast)
+
+
+def _complete(gf, hyp, pat, radii, min_contrast):
+    """Hypotheses ``(m, t0, {pattern hole: candidate row})`` of a face-on similarity ``u = m (x - i y) + t0``
+    (complex image coordinates) completed to sets: one batched quick test of every predicted hole, a set kept if
+    at least n - 1 of its holes have a rim (the last one may be hidden in part: a background of the board's colour
+    behind it; the verification decides), the best ones' predicted rims then fitted. (error, rows) best first."""
+    n = len(pat)
     if not hyp:
         return []
-    # one batched quick test of every predicted hole of every hypothesis, then the full image rim on the best
-    others = [[k for k in range(n) if k not in (h[3], h[4])] for h in hyp]
-    W = np.array([[h[5] * complex(pat[k, 0], -pat[k, 1]) + h[6] for k in ks] for h, ks in zip(hyp, others)])
-    Rr = np.array([[abs(h[5]) * radii[k] for k in ks] for h, ks in zip(hyp, others)])
-    sc = _quick_image_rims(gf, np.column_stack([W.real.ravel(), W.imag.ravel()]), Rr.ravel(),
-                           min_contrast).reshape(W.shape)
-    best = np.argsort(-sc.min(axis=1), kind="stable")
-    hyp = [hyp[i] for i in best if sc[i].min() >= 0.4]
-    tried = []
-    for _, i, j, a, b, m, t0 in hyp:
+    others = [[k for k in range(n) if k not in h[2]] for h in hyp]
+    if not all(len(o) == len(others[0]) for o in others):
+        return []
+    W = np.array([[h[0] * complex(pat[k, 0], -pat[k, 1]) + h[1] for k in ks] for h, ks in zip(hyp, others)])
+    Rr = np.array([[abs(h[0]) * radii[k] for k in ks] for h, ks in zip(hyp, others)])
+    C, Rv = np.column_stack([W.real.ravel(), W.imag.ravel()]), Rr.ravel()
+    sc = np.concatenate([_quick_image_rims(gf, C[i:i + 1000], Rv[i:i + 1000], min_contrast)   # remap: < 2^15 rows
+                         for i in range(0, len(C), 1000)]).reshape(W.shape)
+    n_hit = (sc >= 0.4).sum(axis=1)
+    need = max(W.shape[1] - 1, 1)
+    best = [i for i in np.lexsort((-sc.min(axis=1), -n_hit)) if n_hit[i] >= need and sc[i].min() >= 0.1]
+    tried, out, n_short = [], [], 0
+    for i in best:
+        m, t0, fixed = hyp[i]
+        short = n_hit[i] < W.shape[1]                           # a predicted hole without a rim in the quick test
+        if short and n_short >= 12:
+            break                                             # (ranked after all the sets with every rim)
         key = np.array(sorted((round(w.real), round(w.imag)) for w in
                               [m * complex(pat[k, 0], -pat[k, 1]) + t0 for k in range(n)]), float)
         if any(np.abs(key - t).max() < 0.3 * abs(m) * radii.min() for t in tried):
             continue                                          # the same set predicted from another pair
         tried.append(key)
+        n_short += short
         if len(tried) > 40:
             break
         rows = np.full((n, 4), np.nan)
-        rows[a], rows[b] = cc[i], cc[j]
-        ok = True
-        for k in range(n):
-            if k in (a, b):
-                continue
+        for a, row in fixed.items():
+            rows[a] = row
+        for j, k in enumerate(others[i]):
             w = m * complex(pat[k, 0], -pat[k, 1]) + t0
-            fr = _image_rim(gf, w.real, w.imag, abs(m) * radii[k], min_contrast)
+            fr = _image_rim(gf, w.real, w.imag, abs(m) * radii[k], min_contrast) if sc[i, j] >= 0.4 else None
             if fr is None or abs(complex(fr[0], fr[1]) - w) > 0.3 * abs(m) * radii[k]:
                 fr = (w.real, w.imag, abs(m) * radii[k], 0.0)     # the prediction as it is: verified later
             rows[k] = fr
-        if not ok:
-            continue
         A = np.column_stack([pat, np.ones(n)])
         X, *_ = np.linalg.lstsq(A, rows[:, :2], rcond=None)
         e = np.sqrt(np.mean(np.sum((A @ X - rows[:, :2]) ** 2, axis=1))) / max(abs(m), 1e-9)

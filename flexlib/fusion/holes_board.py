@@ -37,7 +37,10 @@ wrong set of four (issue 20). This detector finds the board first and only then 
   and its edges' scatter (``sigma^2 (sum u u^T)^-1`` over the edges' directions ``u``). Such a set must put 2 of
   the board's sides within 1.5 px of where its pose puts them with one partial rim (three whole rims already fix
   the pose and the partial one's centre is tested by the chi-square as a whole one's), 3 with two partial rims or
-  on the checkerboard route (whose pose does not tell its placements on the half-square lattice apart). A set
+  on the checkerboard route (whose pose does not tell its placements on the half-square lattice apart). A rim
+  with **gaps** (edges in clusters all round it: where the print's light squares meet a background of the board's
+  colour) whose angular harmonics fail the whole-rim limit (4 sigma of a rim's edges spread evenly round it) but
+  pass the limit of their own least-squares covariance is tested the same way, as a partial rim. A set
   without a checkerboard needs ``min_outline_sides`` sides within those 1.5 px. (Fitting the rims on the colour
   image was tried on the development scenes: it found more rim edges but also texture rims on board-less scenes,
   so the rims are fitted on the grey image.)
@@ -338,6 +341,13 @@ def _verify1(gf, intr, target, T0, cfg, T_grid):
                                   f"(contrast >= {cfg['min_contrast']:g} grey levels)" if fr.n_rays < need else
                                   f"hole {k + 1}: rim edges in {fr.coverage} of 8 octants, need "
                                   f"{cfg['min_coverage'] - (T_grid is not None)}")
+                partial.append(k)
+            elif cfg["partial_rims"] and it > 0 and fr.n_rays >= _PARTIAL_MIN_RAYS and \
+                    fr.harmonic_px > max(0.6, 4 * fr.rms_px / np.sqrt(fr.n_rays / 2.0)) and \
+                    fr.harmonic_px <= max(0.6, 4 * fr.harmonic_sigma_px):
+                # a rim with gaps (a background of the board's colour where the print beside the rim is light:
+                # edges in clusters round it): its harmonics are not determined as round a whole rim, so it is
+                # tested as a rim seen in part (its centre to the stated noise, the outline to confirm the set)
                 partial.append(k)
             fits.append(fr)
         if len(partial) > _MAX_PARTIAL:
