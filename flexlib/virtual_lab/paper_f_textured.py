@@ -8,10 +8,11 @@ gradients, blur, sensor noise and JPEG compression (see :mod:`._textured_f`):
 
 * ``study`` -- 60 scenes, backgrounds from the generators ``noise``, ``stripes``, ``buildings``, ``foliage``;
 * ``heldout`` -- 66 scenes from another seed and the other generators ``bricks``, ``mosaic``, ``street``,
-  ``graffiti``; the notebook reports on this one. It is drawn from seed offset 401: the first held-out set (offset
-  301) was looked at while the detector was developed and was replaced by a fresh one once the design was frozen;
-  the detector was developed on the study generators only (``scene("study", k)`` for k = 0-299: the study set
-  and further development scenes of the same generators).
+  ``graffiti``; the notebook reports on this one. It is drawn from seed offset 501. History: the first held-out
+  set (offset 301) was looked at while the detector was developed; the second (offset 401) was run once with the
+  previous design (frozen on ``scene("study", k)``, k = 0-299), 60/66 = 91 % correct, and retired; the current
+  design was then frozen on development scenes only (``scene("study", k)`` for k = 0-599: the study set and
+  further development scenes of the study generators) and offset 501 is the fresh set for it, run once.
 
 An image takes about 0.2 s to render, so the images are not stored: ``scenes.json`` holds each scene's parameters
 (seed, pose, print, background, light, noise, JPEG quality) with its truth (``T_cam_target`` and the projected
@@ -33,7 +34,7 @@ __all__ = ["generate", "scene", "scene_set", "render", "SETS"]
 
 #: name -> (seed offset, number of scenes, background generators)
 SETS = {"study": (300, 60, ("noise", "stripes", "buildings", "foliage")),
-        "heldout": (401, 66, ("bricks", "mosaic", "street", "graffiti"))}
+        "heldout": (501, 66, ("bricks", "mosaic", "street", "graffiti"))}
 SQUARES_M = (0.10, 0.12, 0.15, 0.20)
 
 
