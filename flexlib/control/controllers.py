@@ -147,6 +147,27 @@ class Design:
         m.kernels.mcg_w(q, qd, m.params, M, c, g, ws)    # the Gram part of ws is built once, not on every call
         return M[:n, :n] + self.armature_matrix, c[:n].copy(), g[:n].copy()
 
+    def rigid_many(self, q_r, qd_r):
+        """:meth:`rigid` at every row of q_r, qd_r (K, n) in one compiled call (the same arithmetic, so the same bits).
+
+        Parameters
+        ----------
+        q_r, qd_r : ndarray (K, n)
+            Joint angles (rad) and rates (rad/s).
+
+        Returns
+        -------
+        tuple of ndarray
+            M_rr (K, n, n) with the armature, c_r (K, n), g_r (K, n).
+        """
+        m, n = self.model, self.n
+        q_r, qd_r = np.atleast_2d(q_r), np.atleast_2d(qd_r)
+        Q, QD = np.zeros((q_r.shape[0], m.N)), np.zeros((q_r.shape[0], m.N))
+        Q[:, :n], QD[:, :n] = q_r, qd_r
+        M, c, g = np.empty((Q.shape[0], m.N, m.N)), np.empty_like(Q), np.empty_like(Q)
+        m.kernels.mcg_many(Q, QD, m.params, M, c, g)
+        return M[:, :n, :n] + self.armature_matrix, c[:, :n].copy(), g[:, :n].copy()
+
     @property
     def armature_matrix(self) -> np.ndarray:
         """``diag(J_m N²)``: the reflected rotor inertia the controller knows (its design model's ``armature``).
@@ -176,12 +197,7 @@ class Design:
         """
         K = q_path.shape[0]
         idx = np.unique(np.r_[np.arange(0, K, every), K - 1])
-        m, n = self.model, self.n
-        Q = np.zeros((idx.size, m.N))
-        Q[:, :n] = q_path[idx]
-        G = np.empty_like(Q)
-        m.kernels.gravity_many(Q, m.params, G)             # = rigid(q, 0)[2] row by row, in one compiled call
-        G = G[:, :n]
+        G = self.rigid_many(q_path[idx], np.zeros((idx.size, self.n)))[2]
         return np.stack([np.interp(np.arange(K), idx, G[:, j]) for j in range(self.n)], axis=1)
 
     def inertia_max(self) -> np.ndarray:

@@ -242,18 +242,20 @@ def tips_many(Q, p, out):
             out[k, 2 * i + 1] = V[TIPS[i], 1]
 
 
-def gravity_many(Q, p, out):
-    """Gravity forces g(q), Eq. (C.63), of every row of Q (K, N) at rest into out (K, N): ``mcg_w`` row by row with
+def mcg_many(Q, QD, p, Mo, co, go):
+    """M(q), c(q, q̇), g(q), Eqs. (C.59), (C.62), (C.63), of every row of Q, QD (K, N): ``mcg_w`` row by row with
     one workspace (the same arithmetic as :func:`mcg`, so the same bits).
 
     Parameters
     ----------
-    Q : numpy.ndarray, shape (K, N)
-        Generalised coordinates, one state per row [rad, m].
+    Q, QD : numpy.ndarray, shape (K, N)
+        Generalised coordinates and velocities, one state per row [rad, m, rad/s, m/s].
     p : numpy.ndarray, shape (N_PARAMS,)
         Parameter vector.
-    out : numpy.ndarray, shape (K, N)
-        Output: g(q) per row [N m, N].
+    Mo : numpy.ndarray, shape (K, N, N)
+        Output: M(q) per row.
+    co, go : numpy.ndarray, shape (K, N)
+        Output: c(q, q̇) and g(q) per row [N m, N].
 
     Returns
     -------
@@ -263,11 +265,13 @@ def gravity_many(Q, p, out):
     M = np.empty((N, N))
     c = np.empty(N)
     g = np.empty(N)
-    qd = np.zeros(N)
     for k in range(Q.shape[0]):
-        mcg_w(Q[k], qd, p, M, c, g, ws)
+        mcg_w(Q[k], QD[k], p, M, c, g, ws)
         for i in range(N):
-            out[k, i] = g[i]
+            co[k, i] = c[i]
+            go[k, i] = g[i]
+            for j in range(N):
+                Mo[k, i, j] = M[i, j]
 
 
 # ----------------------------------------------------------------------------------------------- linear algebra

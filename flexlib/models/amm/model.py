@@ -159,7 +159,7 @@ class AssumedModesModel:
         """The allocation-free evaluation kernels, the public fast path beside :meth:`mcg` (beyond the thesis).
 
         A module of plain functions that write into arrays the caller owns: ``mcg(q, qd, p, M, c, g)`` (Eqs.
-        (C.59), (C.62), (C.63)), ``tips(q, p, out)``, ``tips_many``, ``gravity_many(Q, p, out)``, ``ug(q, p)``,
+        (C.59), (C.62), (C.63)), ``tips(q, p, out)``, ``tips_many``, ``mcg_many(Q, QD, p, M, c, g)``, ``ug(q, p)``,
         ``mcg_w`` / ``work_arrays`` (the same with a reusable workspace), ``chol_solve(A, b, off, m)``,
         ``rhs(y, tau, theta, out)`` (Eq. (C.61)) and the
         integrator kernels; ``p`` is :attr:`params` and ``theta`` is :attr:`theta`. With the numba backend they are

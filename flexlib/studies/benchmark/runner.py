@@ -290,7 +290,8 @@ def _feasibility(design: Design, arm, limits) -> dict:
     """Can the motors and gearboxes follow the reference? Rigid inverse dynamics and joint speeds along it."""
     ref = design.ref
     idx = np.arange(0, ref.t.size, 20)
-    tau = np.array([(lambda M, c, g: M @ ref.qdd[k] + c + g)(*design.rigid(ref.q[k], ref.qd[k])) for k in idx])
+    M, c, g = design.rigid_many(ref.q[idx], ref.qd[idx])
+    tau = np.array([M[j] @ ref.qdd[k] + c[j] + g[j] for j, k in enumerate(idx)])
     vmax = speed_limits(arm)
     return {"required_torque_ratio": float(np.max(np.abs(tau) / limits)),
             "required_speed_ratio": float(np.max(np.abs(ref.qd) / vmax)),
