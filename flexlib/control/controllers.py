@@ -148,7 +148,8 @@ class Design:
         return M[:n, :n] + self.armature_matrix, c[:n].copy(), g[:n].copy()
 
     def rigid_many(self, q_r, qd_r):
-        """:meth:`rigid` at every row of q_r, qd_r (K, n) in one compiled call (the same arithmetic, so the same bits).
+        """Rigid ``M_rr, c_r, g_r`` (Paper E, Eqs. (E.1)-(E.3)) at every row of q_r, qd_r (K, n): :meth:`rigid` in
+        one compiled call (the same arithmetic, so the same bits).
 
         Parameters
         ----------
