@@ -136,16 +136,8 @@ class Design:
         tuple of ndarray
             M_rr (n, n), c_r (n,), g_r (n,).
         """
-        m = self.model
-        if "ws" not in self.cache:
-            N = m.N
-            self.cache["ws"] = (np.zeros(N), np.zeros(N), np.empty((N, N)), np.empty(N), np.empty(N),
-                                m.kernels.work_arrays(m.params))
-        q, qd, M, c, g, ws = self.cache["ws"]
-        n = self.n
-        q[:n], qd[:n] = q_r, qd_r
-        m.kernels.mcg_w(q, qd, m.params, M, c, g, ws)    # the Gram part of ws is built once, not on every call
-        return M[:n, :n] + self.armature_matrix, c[:n].copy(), g[:n].copy()
+        M, c, g = self.rigid_many(np.reshape(q_r, (1, -1)), np.reshape(qd_r, (1, -1)))
+        return M[0], c[0], g[0]
 
     def rigid_many(self, q_r, qd_r):
         """Rigid ``M_rr, c_r, g_r`` (Paper E, Eqs. (E.1)-(E.3)) at every row of q_r, qd_r (K, n): :meth:`rigid` in

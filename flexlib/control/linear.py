@@ -74,21 +74,13 @@ def linearise(model, q_r):
     q_r = np.asarray(q_r, dtype=float)
     qf_eq = m.static_equilibrium(q_r)
     q_eq = np.r_[q_r, qf_eq]
-    kern, prm = m.kernels, m.params                # the compiled evaluation (2N + 1 calls per point)
-    zero, Mw, cw, gw = np.zeros(N), np.empty((N, N)), np.empty(N), np.empty(N)
-
-    def gravity(q):
-        kern.mcg(np.ascontiguousarray(q, dtype=float), zero, prm, Mw, cw, gw)
-        return gw.copy()
-
-    g_eq = gravity(q_eq)
-    M = Mw.copy()
+    # M, g at q_eq and g at q_eq +- 1e-6 e_k in one compiled call (kernels.mcg_many, at rest)
+    Q = np.vstack([q_eq, q_eq + 1e-6 * np.eye(N), q_eq - 1e-6 * np.eye(N)])
+    Ms, _, G = np.empty((2 * N + 1, N, N)), np.empty((2 * N + 1, N)), np.empty((2 * N + 1, N))
+    m.kernels.mcg_many(Q, np.zeros_like(Q), m.params, Ms, _, G)
+    g_eq, M = G[0], Ms[0]
     M[range(n), range(n)] += m.armature           # the drives' reflected inertia, as in the model's mass_matrix
-    dg = np.empty((N, N))
-    for k in range(N):
-        e = np.zeros(N)
-        e[k] = 1e-6
-        dg[:, k] = (gravity(q_eq + e) - gravity(q_eq - e)) / 2e-6
+    dg = (G[1:N + 1] - G[N + 1:]).T / 2e-6
     Minv = np.linalg.inv(M)
     Ac = np.block([[np.zeros((N, N)), np.eye(N)], [-Minv @ (dg + m.stiffness), -Minv @ m.damping]])
     Bc = np.vstack([np.zeros((N, n)), Minv[:, :n]])
